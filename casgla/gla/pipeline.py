@@ -34,7 +34,8 @@ from casgla.gla.response import GLAMetrics, GLAResponse, flight_outputs, metrics
 from casgla.gust import GustField, OneMinusCosine, VonKarman
 from casgla.system import AeroelasticSystem, Equilibrium, build_system
 
-__all__ = ["GLACase", "GLARun", "METHODS", "rom_for", "run_gla", "summary", "table"]
+__all__ = ["GLACase", "GLARun", "GLASetup", "METHODS", "evaluate", "make_designs", "prepare",
+           "rom_for", "run_gla", "summary", "table"]
 
 #: Synthesis methods of the loop, in the order they are run.
 METHODS = ("riccati", "lmi", "constrained")
@@ -250,8 +251,15 @@ def _condition(case: GLACase, system: AeroelasticSystem) -> dict[str, Any]:
     return out
 
 
-#: ROM defaults per family: (n_structural, select, band [rad/s]).
-ROM_DEFAULTS = {"wing": (5, "frequency", None), "flight": (5, "participation", (0.0, 60.0))}
+#: ROM defaults per family (arguments of :func:`casgla.rom.reduce`). Free flight: the three
+#: gust modes of the paper, from Kuessner clusters 30 % wide (a tapered wing and a tail give a
+#: continuum of strip lags: 20 clusters at the default 5 %, each of small participation; on
+#: the UAV the wider clusters give the tip FRF error 4.0 % against 3.4 % with all 20, at m = 21
+#: instead of 37).
+ROM_DEFAULTS = {"wing": {"n_structural": 5, "select": "frequency", "band": None,
+                         "n_gust": None, "cluster_rtol": 0.05},
+                "flight": {"n_structural": 5, "select": "participation", "band": (0.0, 60.0),
+                           "n_gust": 3, "cluster_rtol": 0.3}}
 
 
 def rom_for(system: AeroelasticSystem, eq: Equilibrium, lin, *,
@@ -270,7 +278,8 @@ def rom_for(system: AeroelasticSystem, eq: Equilibrium, lin, *,
       participation in the band (0, 60) rad/s (so the antisymmetric modes a symmetric gust
       does not excite are left out), the participating gust and lag modes, and, with
       ``rigid_modes``, the longitudinal rigid-body modes (short period, phugoid, real
-      plunge/pitch modes, :func:`casgla.flight.modes.rigid_body_modes`) as targets.
+      plunge/pitch modes, :func:`casgla.flight.modes.rigid_body_modes`) as targets; three
+      gust modes from 30 %-wide Kuessner clusters (:data:`ROM_DEFAULTS`).
 
     Returns ``(rom, lin_reduced, info)`` with ``lin_reduced`` the linear model the ROM was
     projected from (positions dropped in free flight). The options are those of
@@ -278,9 +287,11 @@ def rom_for(system: AeroelasticSystem, eq: Equilibrium, lin, *,
     """
     from casgla.rom import reduce
 
-    n_def, select, band_def = ROM_DEFAULTS[system.family]
-    n_s = n_def if n_structural is None else int(n_structural)
-    band = band if band is not None else band_def
+    dflt = ROM_DEFAULTS[system.family]
+    n_s = dflt["n_structural"] if n_structural is None else int(n_structural)
+    band = band if band is not None else dflt["band"]
+    n_gust = dflt["n_gust"] if n_gust is None else n_gust
+    select = dflt["select"]
     info: dict[str, Any] = {}
     lin_r = lin
     targets: list[complex] = []
@@ -296,7 +307,7 @@ def rom_for(system: AeroelasticSystem, eq: Equilibrium, lin, *,
             info["rigid_modes"] = [{"label": lab, "eigenvalue": [lam.real, lam.imag]}
                                    for lam, lab in rig]
     kw = {"n_structural": n_s, "n_gust": n_gust, "n_aero": n_aero, "select": select,
-          "targets": targets}
+          "targets": targets, "cluster_rtol": dflt["cluster_rtol"]}
     if band is not None:
         kw["band"] = band
     rom = reduce(lin_r, **kw)
@@ -388,13 +399,50 @@ def _rom_errors(rom, lin_r, surface: int, delays: np.ndarray) -> dict[str, float
     return out
 
 
-def run_gla(case: GLACase, *, log: Callable[[str], None] = print,
-            nonlinear: bool = True) -> GLARun:
-    """Run the GLA loop of ``case`` (see the module docstring).
+@dataclass
+class GLASetup:
+    """The stages of a GLA run shared by every design (see :func:`prepare`).
 
-    ``nonlinear=False`` skips the full nonlinear simulations (reduced and full linear
-    loops only).
+    Attributes
+    ----------
+    case : GLACase
+    system : AeroelasticSystem
+    eq : Equilibrium
+    lin : LinearModel
+        Full linearisation.
+    rom : ReducedModel
+    lin_rom : LinearModel
+        The linear model the ROM was projected from (inertial position dropped in free
+        flight): the full linear closed loops run on it.
+    condition : dict
+    rom_info : dict
+    gusts : dict
+        ``name -> (GustField, time grid, end of the gust [s])``.
+    design_options : dict
+        Keyword arguments of :func:`casgla.gla.design.design` (surface, K_c, gust model).
+    warnings : list of str
+    times : dict
+    loops : dict
+        Nonlinear loops built so far (by gust and controller order), reused.
     """
+
+    case: GLACase
+    system: AeroelasticSystem
+    eq: Equilibrium
+    lin: Any
+    rom: Any
+    lin_rom: Any
+    condition: dict
+    rom_info: dict
+    gusts: dict
+    design_options: dict
+    warnings: list
+    times: dict
+    loops: dict = field(default_factory=dict)
+
+
+def prepare(case: GLACase, *, log: Callable[[str], None] = print) -> GLASetup:
+    """Model, equilibrium, linearisation, ROM (with its checks) and gusts of ``case``."""
     times: dict[str, float] = {}
     warns: list[str] = []
     t0 = time.perf_counter()
@@ -444,15 +492,36 @@ def run_gla(case: GLACase, *, log: Callable[[str], None] = print,
     energy = 3.0 * amp**2 * case.duration / 8.0
     cond.update({"amplitude": amp, "duration": case.duration, "gust_energy": energy,
                  "sigma": sigma, "sigma_record": rec.sigma, "length_scale": case.length_scale,
-                 "vk_duration": case.vk_duration, "seed": case.seed})
-
-    designs: dict[str, GLADesign] = {}
-    limits = (case.delta_max, case.rate_max)
-    names = system.surface_names
-    dkw = {"surface": cond["surface"], "Kc": case.Kc, "surface_names": names,
+                 "vk_duration": case.vk_duration, "seed": case.seed,
+                 "gust_weight": case.gust_weight, "gust_delays": case.gust_delays})
+    dkw = {"surface": cond["surface"], "Kc": case.Kc, "surface_names": system.surface_names,
            "gust_delays": (x_le - x_ref) / U if case.gust_delays else None,
            "gust_weight": case.gust_weight, "speed": U, "length_scale": case.length_scale}
-    for meth in case.methods:
+    rom_info = {"reducer": "casgla.rom", "m": int(lam.size), "eigenvalues_real": lam.real,
+                "eigenvalues_imag": lam.imag, "n_full": int(lin.n),
+                "n_elements": int(ac.n_elements),
+                "modes": [{"kind": mi.kind, "eigenvalue": [mi.eigenvalue.real,
+                                                           mi.eigenvalue.imag]}
+                          for mi in rom.modes], **rom_err, **rinfo, **stab}
+    return GLASetup(case, system, eq, lin, rom, lin_r, cond, rom_info, gusts, dkw, warns,
+                    times)
+
+
+def make_designs(setup: GLASetup, methods: Sequence[str], *, Kc: float | None = None,
+                 log: Callable[[str], None] = print) -> dict[str, GLADesign]:
+    """The H∞ designs ``methods`` on the setup's ROM (``Kc`` overrides the case's). The
+    constrained design's default limits come from the LMI design's ROM peaks under the
+    1-cos gust (``case.limit_fraction`` of them)."""
+    case, rom = setup.case, setup.rom
+    dkw = dict(setup.design_options)
+    if Kc is not None:
+        dkw["Kc"] = float(Kc)
+    f1, t_cos, _ = setup.gusts["one_minus_cosine"]
+    designs: dict[str, GLADesign] = {}
+    limits = (case.delta_max, case.rate_max)
+    for meth in methods:
+        if meth not in METHODS:
+            raise ValueError(f"methods: unknown method {meth!r}; choose from {METHODS}")
         t2 = time.perf_counter()
         if meth == "riccati":
             strat = Riccati(regularise=RICCATI_EPS)
@@ -464,32 +533,54 @@ def run_gla(case: GLACase, *, log: Callable[[str], None] = print,
                 r = simulate_rom(ref, rom, t_cos, gust=f1)
                 limits = (limits[0] or case.limit_fraction * float(np.max(np.abs(r.delta))),
                           limits[1] or case.limit_fraction * float(np.max(np.abs(r.delta_dot))))
-            strat = ConstrainedLMI(delta_max=limits[0], rate_max=limits[1], gust_energy=energy)
+            strat = ConstrainedLMI(delta_max=limits[0], rate_max=limits[1],
+                                   gust_energy=setup.condition["gust_energy"])
         designs[meth] = design(rom, method=strat, **dkw)
-        times[f"design_{meth}"] = time.perf_counter() - t2
+        setup.times[f"design_{meth}"] = time.perf_counter() - t2
         log(f"  design {meth}: gamma verified {designs[meth].gamma:.5g}, order "
-            f"{designs[meth].controller.order} ({times[f'design_{meth}']:.1f} s)")
-    cond["delta_max"], cond["rate_max"] = limits
+            f"{designs[meth].controller.order} ({setup.times[f'design_{meth}']:.1f} s)")
+    if "constrained" in methods:
+        setup.condition["delta_max"], setup.condition["rate_max"] = limits
+    return designs
 
+
+def evaluate(setup: GLASetup, designs: Mapping[str, GLADesign], *, nonlinear: bool = True,
+             models: Sequence[str] = ("rom", "linear", "nonlinear"),
+             gusts: Sequence[str] | None = None, log: Callable[[str], None] = print
+             ) -> tuple[dict, dict, list[str]]:
+    """Open and closed loops of ``designs`` on the ROM, the full linear and (with
+    ``nonlinear``) the full nonlinear model: ``(responses, metrics, warnings)`` keyed
+    ``(gust, model, method)`` (method ``"open"`` for the open loop)."""
+    system, eq, rom, lin_r, case = setup.system, setup.eq, setup.rom, setup.lin_rom, setup.case
     derive = _deriver(system, eq)
     responses: dict[tuple[str, str, str], GLAResponse] = {}
     mets: dict[tuple[str, str, str], GLAMetrics] = {}
+    warns: list[str] = []
     any_d = next(iter(designs.values()))
     order = max(d.controller.order for d in designs.values())
-    for gname, (fld, tt, t_end) in gusts.items():
-        runs: list[tuple[str, Callable[[GLADesign | None], GLAResponse]]] = [
-            ("rom", lambda d, fld=fld, tt=tt: simulate_rom(d or any_d, rom, tt, gust=fld,
-                                                           closed=d is not None)),
-            ("linear", lambda d, fld=fld, tt=tt: simulate_linear(d or any_d, lin_r, tt,
-                                                                 gust=fld, closed=d is not None,
-                                                                 substeps=2))]
-        if nonlinear:
+    for gname, (fld, tt, t_end) in setup.gusts.items():
+        if gusts is not None and gname not in gusts:
+            continue
+        runs: list[tuple[str, Callable[[GLADesign | None], GLAResponse]]] = []
+        if "rom" in models:
+            runs.append(("rom", lambda d, fld=fld, tt=tt: simulate_rom(
+                d or any_d, rom, tt, gust=fld, closed=d is not None)))
+        if "linear" in models:
+            runs.append(("linear", lambda d, fld=fld, tt=tt: simulate_linear(
+                d or any_d, lin_r, tt, gust=fld, closed=d is not None, substeps=2)))
+        if nonlinear and "nonlinear" in models:
             kind = "one_minus_cosine" if gname == "one_minus_cosine" else "record"
-            rs = None if kind != "record" else rec.w.size
-            ds = None if kind != "record" else U * case.vk_dt
-            loop = NonlinearLoop(system, eq, order=order, measurement=any_d.measurement,
-                                 surface=any_d.surface, gust=kind, record_size=rs,
-                                 record_spacing=ds, rtol=case.rtol, atol=case.atol)
+            key = (gname, order, any_d.measurement, any_d.surface)
+            if key not in setup.loops:
+                prof = fld.profile
+                rs = None if kind != "record" else prof.w.size
+                ds = None if kind != "record" else prof.speed * float(prof.t[1] - prof.t[0])
+                setup.loops[key] = NonlinearLoop(system, eq, order=order,
+                                                 measurement=any_d.measurement,
+                                                 surface=any_d.surface, gust=kind,
+                                                 record_size=rs, record_spacing=ds,
+                                                 rtol=case.rtol, atol=case.atol)
+            loop = setup.loops[key]
             runs.append(("nonlinear", lambda d, loop=loop, fld=fld, tt=tt: loop.run(
                 tt, d, gust=fld, delta_max=None if d is None else d.limits[0],
                 rate_max=None if d is None else d.limits[1])))
@@ -501,8 +592,8 @@ def run_gla(case: GLACase, *, log: Callable[[str], None] = print,
                 mets[gname, mname, meth] = metrics(responses[gname, mname, "open"],
                                                    responses[gname, mname, meth],
                                                    gamma=d.gamma)
-            times[f"{gname}_{mname}"] = time.perf_counter() - t3
-            log(f"  {gname} {mname}: {times[f'{gname}_{mname}']:.1f} s")
+            setup.times[f"{gname}_{mname}"] = time.perf_counter() - t3
+            log(f"  {gname} {mname}: {setup.times[f'{gname}_{mname}']:.1f} s")
         for key, r in responses.items():
             if key[0] == gname:
                 msg = _growth(r, t_end)
@@ -515,18 +606,33 @@ def run_gla(case: GLACase, *, log: Callable[[str], None] = print,
             if peak > d.limits[0] * (1 + 1e-3):
                 warns.append(f"{g} {m} {k}: the flap exceeds its limit "
                              f"({np.rad2deg(peak):.3f} > {np.rad2deg(d.limits[0]):.3f} deg)")
-    rom_info = {"reducer": "casgla.rom", "m": int(lam.size), "eigenvalues_real": lam.real,
-                "eigenvalues_imag": lam.imag, "n_full": int(lin.n),
-                "n_elements": int(ac.n_elements),
-                "modes": [{"kind": mi.kind, "eigenvalue": [mi.eigenvalue.real,
-                                                           mi.eigenvalue.imag]}
-                          for mi in rom.modes], **rom_err, **rinfo, **stab}
-    times["total"] = time.perf_counter() - t0
+    for (g, m, k), mt in mets.items():
+        if mt.tip_peak_reduction < 0 and g == "one_minus_cosine":
+            warns.append(f"{g} {m} {k}: the controller increases the peak tip deflection "
+                         f"({100 * mt.tip_peak_reduction:.1f} %)")
+    return responses, mets, warns
+
+
+def run_gla(case: GLACase, *, log: Callable[[str], None] = print,
+            nonlinear: bool = True) -> GLARun:
+    """Run the GLA loop of ``case`` (see the module docstring): :func:`prepare`,
+    :func:`make_designs` of ``case.methods``, :func:`evaluate`.
+
+    ``nonlinear=False`` skips the full nonlinear simulations (reduced and full linear
+    loops only).
+    """
+    t0 = time.perf_counter()
+    setup = prepare(case, log=log)
+    designs = make_designs(setup, case.methods, log=log)
+    responses, mets, warns = evaluate(setup, designs, nonlinear=nonlinear, log=log)
+    warns = setup.warnings + warns
+    setup.times["total"] = time.perf_counter() - t0
     for wmsg in warns:
         log(f"  WARNING: {wmsg}")
-    return GLARun(case, system.family, MappingProxyType(cond), MappingProxyType(rom_info),
-                  MappingProxyType(designs), MappingProxyType(responses),
-                  MappingProxyType(mets), MappingProxyType(times), tuple(warns))
+    return GLARun(case, setup.system.family, MappingProxyType(setup.condition),
+                  MappingProxyType(setup.rom_info), MappingProxyType(designs),
+                  MappingProxyType(responses), MappingProxyType(mets),
+                  MappingProxyType(setup.times), tuple(warns))
 
 
 def _deriver(system: AeroelasticSystem, eq: Equilibrium) -> Callable[[GLAResponse],

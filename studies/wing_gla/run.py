@@ -33,6 +33,7 @@ from casgla.io import check_new, write_json
 from casgla.linearise import linearise
 from casgla.model import build_coupled
 from casgla.rom import reduce
+from casgla.system import build_system
 from casgla.trim import static_equilibrium
 
 OUT = Path(__file__).resolve().parent / "results"
@@ -113,13 +114,16 @@ def amplitude(quick: bool) -> dict:
     t = np.arange(0.0, 10.0 + 1e-9, 0.01)
     span = float(np.ptp(ac.nodes[:, 1]))
     rows = []
+    system = build_system(ac)
+    eq = system.equilibrium(speed=U, rho=ac.flight.rho, aoa=ac.flight.aoa,
+                            gravity=ac.flight.gravity)
+    nl = NonlinearLoop(system, eq, order=0, measurement="tip_z", surface=0, rtol=1e-5,
+                       atol=1e-6)
     for fr in fracs:
         f = _gust(model, U, fr * U)
-        nl = NonlinearLoop(model, trim, t, gust=f, order=0, measurement="tip_z", surface=0,
-                           rtol=1e-5, atol=1e-6)
         row = {"fraction": fr, "amplitude": fr * U}
         try:
-            r_nl = nl.run(None).tip_z
+            r_nl = nl.run(t, None, gust=f).tip_z
         except RuntimeError as exc:
             row["error"] = str(exc)[:200]
             rows.append(row)
