@@ -34,12 +34,15 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
-from casgla.control.norms import hinf_norm
+from casgla.control._elimination import elimination_program, sgc_interior_program
+from casgla.control._sdp import INACCURATE, SOLVED, solve_clarabel, solve_cvxopt, solve_scs
+from casgla.control._threads import dense_threads
+from casgla.control.norms import hinf_norm, lft_matrices
 from casgla.control.plant import GeneralisedPlant, PlantBlocks
 from casgla.control.scaling import balance_states, check_stabilisable, loop_stable
 from casgla.control.types import RawDesign, SynthesisError
 
-_SOLVERS = ("CLARABEL", "SCS")
+_SOLVERS = ("CLARABEL", "CVXOPT", "SCS")
 
 
 @dataclass(frozen=True)
@@ -255,11 +258,13 @@ class LMI:
     """
 
     solver: str = "CLARABEL"
-    fallback: str | None = "SCS"
+    fallback: str | None = "CVXOPT"
     margin: float = 2e-4
     kappa: float = 1e6
     eps: float = 1e-9
     time_limit: float | None = None
+    formulation: str = "elimination"
+    cross_check: bool = True
     method: str = "lmi"
     # deadline of the design in progress (one cell, set by design())
     _deadline: list = field(default_factory=lambda: [None], init=False, repr=False,
@@ -277,6 +282,9 @@ class LMI:
             raise ValueError(f"eps [-]: must be >= 0, got {self.eps}")
         if self.time_limit is not None and not (self.time_limit > 0):
             raise ValueError(f"time_limit [s]: must be > 0, got {self.time_limit}")
+        if self.formulation not in ("elimination", "sgc"):
+            raise ValueError(f"formulation: must be 'elimination' or 'sgc', got "
+                             f"{self.formulation!r}")
 
     def _attempts(self, *, final: bool = False):
         # A smaller static regularisation than CLARABEL's default (1e-8) keeps digits on
@@ -296,6 +304,161 @@ class LMI:
 
     def design(self, plant: GeneralisedPlant) -> RawDesign:
         """Solve the LMI synthesis for ``plant``; raises SynthesisError / ValueError."""
+        with dense_threads(plant.n_states):
+            if self.formulation == "sgc":
+                return self._design_sgc(plant)
+            return self._design_elimination(plant)
+
+    # -- elimination (default) --------------------------------------------------------
+    def _run(self, prog, c, what: str, *, final: bool = False) -> tuple[np.ndarray, dict]:
+        """Solve a direct program with the solver, then the fallback; raise on failure."""
+        order = [self.solver] + ([self.fallback] if self.fallback not in (None, self.solver)
+                                 else [])
+        if "SCS" not in order and self.fallback is not None:
+            order.append("SCS")  # first order: the last resort, with a small budget
+        tried, kept = [], None
+        for s in order:
+            left = None
+            if self._deadline[0] is not None:
+                left = self._deadline[0] - time.perf_counter()
+                if left <= 0:
+                    tried.append((s, "time limit reached before the solve"))
+                    break
+            try:
+                if s == "CLARABEL":
+                    sol = solve_clarabel(prog, c, time_limit=left)
+                elif s == "CVXOPT":
+                    sol = solve_cvxopt(prog, c, time_limit=left)
+                else:
+                    sol = solve_scs(prog, c, time_limit=left, max_iters=3000)
+            except Exception as exc:  # a solver crash is a failed attempt, not a result
+                tried.append((s, f"solver error: {type(exc).__name__}: {exc}"))
+                continue
+            tried.append((s, sol.status))
+            info = {"solver": s, "status": sol.status, "tried": list(tried),
+                    "solve_time": sol.solve_time, "iterations": sol.iterations}
+            if sol.status in SOLVED:
+                return sol.x, info
+            if sol.status in INACCURATE and np.all(np.isfinite(sol.x)) and kept is None:
+                kept = (sol.x, info)
+            if "Infeasible" in sol.status or "infeasible" in sol.status:
+                raise SynthesisError(f"{what}: LMI infeasible ({s}: {sol.status})",
+                                     {"tried": tried})
+            if sol.status in INACCURATE and np.all(np.isfinite(sol.x)) and s != "SCS":
+                # reduced accuracy (CLARABEL's AlmostSolved): kept, since every result is
+                # checked (γ against the cross-check, the controller on its closed loop);
+                # the slower fallback is only for a solve that failed outright
+                info["inaccurate"] = True
+                return sol.x, info
+        if kept is not None:
+            x, info = kept
+            info["tried"] = tried
+            info["inaccurate"] = True
+            return x, info
+        raise SynthesisError(f"{what}: no solver succeeded: {tried}", {"tried": tried})
+
+    def _elim_min(self, sc: Scaled):
+        prog, c, R, S, g = elimination_program(sc.b, gamma=None, kappa=self.kappa,
+                                               eps=self.eps, interior=False)
+        x, info = self._run(prog, c, "lmi (min γ)")
+        gs = float(x[g.offset])
+        info["gamma_scaled"] = gs
+        Rv, Sv = R.value(x), S.value(x)
+        info["kappa_active"] = bool(max(np.linalg.eigvalsh(Rv)[-1], np.linalg.eigvalsh(Sv)[-1])
+                                    >= 0.99 * self.kappa)
+        return gs, Rv, Sv, info
+
+    def _elim_controller(self, sc: Scaled, g_c: float, bound: float):
+        """Controller variables at γ_c: the SGC LMI's most interior ``X - Y⁻¹``."""
+        prog, c, v = sgc_interior_program(sc.b, g_c, bound, self.eps)
+        x, info = self._run(prog, c, "lmi (reconstruction)", final=True)
+        info["t"] = float(x[v[6].offset])
+        if not info["t"] > 0:
+            raise SynthesisError(f"lmi (reconstruction): no interior point at γ_c "
+                                 f"(t = {info['t']:.3e})", info)
+        X_, Y_ = v[0].value(x), v[1].value(x)
+        return (0.5 * (X_ + X_.T), 0.5 * (Y_ + Y_.T)) + tuple(w.value(x) for w in v[2:6]), \
+            info
+
+    def _design_elimination(self, plant: GeneralisedPlant) -> RawDesign:
+        b0 = plant.blocks()
+        check_stabilisable(b0)
+        t0 = time.perf_counter()
+        self._deadline[0] = None if self.time_limit is None else t0 + self.time_limit
+        diag: dict[str, Any] = {"formulation": "elimination"}
+        ric = _riccati_cross_check(plant, b0) if self.cross_check else None
+        if ric is not None:
+            diag["cross_check"] = dict(ric)
+        # z scaled by the Riccati estimate so that the scaled optimum is O(1)
+        sz = ric["gamma_verified"] if ric is not None and ric.get("gamma_verified", 0) > 0 \
+            and np.isfinite(ric["gamma_verified"]) else 1.0
+        sc1 = scale_plant(b0, sz=sz)
+        factor = sc1.gamma_factor
+        g1, R1, S1, info1 = self._elim_min(sc1)
+        diag["pass1"] = info1
+        passes = [(bool(info1.get("inaccurate")), g1, 1, sc1, R1, S1)]
+        ref = ric.get("gamma_verified") if ric is not None else None
+        if ref is None or not np.isfinite(ref) or g1 * factor > ref * (1 + 1e-3) or \
+                info1.get("inaccurate"):
+            # second pass in the coordinates balancing pass 1's certificate
+            try:
+                sc2 = transform_states(sc1, contragredient(S1, R1))
+                g2, R2, S2, info2 = self._elim_min(sc2)
+                diag["pass2"] = info2
+                passes.append((bool(info2.get("inaccurate")), g2, 2, sc2, R2, S2))
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                diag["pass2"] = f"failed: {exc}"
+        passes.sort(key=lambda p: (p[0], p[1]))
+        g_s = passes[0][1]
+        g_opt = g_s * factor
+        margin, log, done = self.margin, [], None
+        for _ in range(3):
+            g_c = (1.0 + margin) * g_s
+            for _, _, k, sc, Rs, Ss in passes:
+                bound = 10.0 * max(np.linalg.norm(Rs, 2), np.linalg.norm(Ss, 2), 1.0)
+                try:
+                    vars_, info_c = self._elim_controller(sc, g_c, bound)
+                    Ak, Bk, Ck, Dk, cond = reconstruct(sc.b, *vars_)
+                    Ak, Bk, Ck, Dk = unscale(sc, Ak, Bk, Ck, Dk)
+                except (SynthesisError, np.linalg.LinAlgError) as exc:
+                    log.append(f"pass {k}, margin {margin:g}: {exc}")
+                    continue
+                ok, why, g_a = _self_check(b0, Ak, Bk, Ck, Dk, g_c * factor)
+                if ok:
+                    done = (k, info_c, cond, g_a)
+                    break
+                log.append(f"pass {k}, margin {margin:g}: t = {info_c['t']:.3e}, {why}")
+            if done:
+                break
+            margin = min(10.0 * margin, 0.05)
+        if done is None:
+            diag["reconstruction_log"] = log
+            raise SynthesisError(f"lmi: controller reconstruction failed: {log[-3:]}", diag)
+        k, info_c, cond, g_a = done
+        diag.update({"reconstruction": info_c, "reconstruction_log": log,
+                     "reconstruction_pass": k, "cond_I_minus_XY": cond, "margin_used": margin,
+                     "gamma_certified": g_c * factor, "gamma_lmi_optimum": g_opt})
+        # γ_opt from the SDP bounds γ* from above only up to the solver's accuracy; the
+        # controller's verified norm is an upper bound too, the best of them is reported
+        gamma_opt = min(g_opt, g_a)
+        diag["optimal"] = True
+        if ref is not None and np.isfinite(ref) and gamma_opt > ref * (1.0 + 1e-3):
+            diag["optimal"] = False
+            msg = (f"lmi: the LMI optimum {gamma_opt:.6g} is {gamma_opt / ref - 1:.2%} above "
+                   f"the Riccati route's verified {ref:.6g}: not optimal to 0.1 %")
+            diag["optimality_note"] = msg
+            warnings.warn(msg, UserWarning, stacklevel=3)
+        if passes[0][0]:
+            diag["optimal"] = False
+        if ric is not None and ric.get("infimum_zero"):
+            diag["infimum_zero"] = True
+            diag["infimum_note"] = ric.get("infimum_note")
+            gamma_opt = 0.0
+        diag["solve_time"] = time.perf_counter() - t0
+        return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag, gamma_optimal=float(gamma_opt))
+
+    # -- change of variables of Scherer, Gahinet & Chilali (cvxpy), kept for comparison --
+    def _design_sgc(self, plant: GeneralisedPlant) -> RawDesign:
         b0 = plant.blocks()
         check_stabilisable(b0)
         t0 = time.perf_counter()
@@ -333,7 +496,7 @@ class LMI:
                 except (SynthesisError, np.linalg.LinAlgError) as exc:
                     log.append(f"pass {k}, margin {margin:g}: {exc}")
                     continue
-                ok, why = _self_check(b0, Ak, Bk, Ck, Dk, g_c * factor)
+                ok, why, _ = _self_check(b0, Ak, Bk, Ck, Dk, g_c * factor)
                 if ok:
                     break
                 log.append(f"pass {k}, margin {margin:g}: t = {info_c['t']:.3e}, {why}")
@@ -381,21 +544,41 @@ class LMI:
         return (X_, Y_) + vals[2:], info
 
 
-def _self_check(b: PlantBlocks, Ak, Bk, Ck, Dk, gamma: float) -> tuple[bool, str]:
-    """Stable loop with ``||F_l||∞ <= γ (1 + 1e-4)``? (the full verification follows)."""
+def _self_check(b: PlantBlocks, Ak, Bk, Ck, Dk, gamma: float) -> tuple[bool, str, float]:
+    """Stable loop with ``||F_l||∞ <= γ (1 + 1e-4)``? Returns (ok, why, norm)."""
     if not loop_stable(b, Ak, Bk, Ck, Dk):
-        return False, "loop not stable"
-    ny, nu = b.D22.shape
-    S = np.linalg.solve(np.eye(ny) - b.D22 @ Dk, np.eye(ny))
-    Cku = np.linalg.solve(np.eye(nu) - Dk @ b.D22, Ck)
-    A = np.block([[b.A + b.B2 @ Dk @ S @ b.C2, b.B2 @ Cku],
-                  [Bk @ S @ b.C2, Ak + Bk @ S @ b.D22 @ Ck]])
-    B = np.vstack([b.B1 + b.B2 @ Dk @ S @ b.D21, Bk @ S @ b.D21])
-    C = np.hstack([b.C1 + b.D12 @ Dk @ S @ b.C2, b.D12 @ Cku])
-    D = b.D11 + b.D12 @ Dk @ S @ b.D21
+        return False, "loop not stable", np.inf
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        g = hinf_norm((A, B, C, D), rtol=1e-6).value
+        g = hinf_norm(lft_matrices(b, Ak, Bk, Ck, Dk), rtol=1e-7).value
     if g > gamma * (1.0 + 1e-4):
-        return False, f"norm {g:.8g} > γ_c {gamma:.8g}"
-    return True, ""
+        return False, f"norm {g:.8g} > γ_c {gamma:.8g}", g
+    return True, "", g
+
+
+def _riccati_cross_check(plant: GeneralisedPlant, b: PlantBlocks) -> dict[str, Any] | None:
+    """The Riccati route's verified norm on ``plant`` (ε-continuation if singular)."""
+    from casgla.control.riccati import Riccati
+
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            raw = Riccati().design(plant)
+    except (SynthesisError, ValueError, np.linalg.LinAlgError) as exc:
+        return {"method": "riccati", "error": str(exc)[:300],
+                "time": time.perf_counter() - t0}
+    K = (raw.Ak, raw.Bk, raw.Ck, raw.Dk)
+    g = np.inf
+    if loop_stable(b, *K):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            g = float(hinf_norm(lft_matrices(b, *K), rtol=1e-7).value)
+    out = {"method": "riccati", "gamma_verified": g, "time": time.perf_counter() - t0,
+           "continuation": "continuation" in raw.diagnostics,
+           "infimum_zero": bool(raw.diagnostics.get("infimum_zero", False))}
+    if raw.diagnostics.get("infimum_note"):
+        out["infimum_note"] = raw.diagnostics["infimum_note"]
+    if "continuation" not in raw.diagnostics:
+        out["gamma_lower"] = raw.diagnostics.get("gamma_lower")
+    return out

@@ -266,6 +266,25 @@ def _freqresp(A, B, C, D, w):
         return None
 
 
+def lft_matrices(b, Ak, Bk, Ck, Dk):
+    """``(A, B, C, D)`` of the lower LFT of plant blocks ``b`` with ``u = K y``.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If ``I - D22 Dk`` is singular (the loop is not well posed).
+    """
+    ny, nu = b.D22.shape
+    S = np.linalg.solve(np.eye(ny) - b.D22 @ Dk, np.eye(ny))
+    Cku = np.linalg.solve(np.eye(nu) - Dk @ b.D22, Ck)
+    A = np.block([[b.A + b.B2 @ Dk @ S @ b.C2, b.B2 @ Cku],
+                  [Bk @ S @ b.C2, Ak + Bk @ S @ b.D22 @ Ck]])
+    B = np.vstack([b.B1 + b.B2 @ Dk @ S @ b.D21, Bk @ S @ b.D21])
+    C = np.hstack([b.C1 + b.D12 @ Dk @ S @ b.C2, b.D12 @ Cku])
+    D = b.D11 + b.D12 @ Dk @ S @ b.D21
+    return A, B, C, D
+
+
 def closed_loop(plant: GeneralisedPlant, controller: ct.StateSpace, *,
                 w=None, z=None) -> ct.StateSpace:
     """Lower LFT ``F_l(P, K)`` with ``u = K y``, connected by signal name.

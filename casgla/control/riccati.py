@@ -11,19 +11,24 @@ Glover & Doyle (1988), in the form of Zhou, Doyle & Glover, *Robust and Optimal 
 3. for a trial γ: ``γ > max(σ̄[D1111, D1112], σ̄[D1111ᵀ, D1121ᵀ])``; the X∞ and Y∞
    Riccati equations have stabilising solutions ``X∞ ≥ 0``, ``Y∞ ≥ 0``; and the coupling
    ``ρ(X∞ Y∞) < γ²`` holds;
-4. geometric bisection on γ to the relative tolerance ``rtol``; the central controller is
-   built at the smallest feasible γ found, which is the reported γ.
+4. geometric bisection on γ to the relative tolerance ``rtol``; its feasible end ``γ_ub``
+   is ``gamma_optimal``, and the central controller is built at
+   ``γ_c = (1 + margin) γ_ub``, the reported γ (at ``γ_ub`` itself ``I - γ⁻²Y∞X∞`` is
+   nearly singular).
 
 Each Riccati equation is solved by ``scipy.linalg.solve_continuous_are`` (QZ on the
 extended Hamiltonian pencil) and accepted only if the residual is small, the solution is
 symmetric and positive semi-definite and the closed-loop matrix is stable.
 
-The Riccati solution needs ``D12`` of full column rank and ``D21`` of full row rank. A
-rank-deficient case raises, unless it is the state-feedback case (``D21 = 0``, ``C2`` of
-full column rank, ``D11 = 0``: only X∞ is needed and ``u = F2 C2⁺ y``) or the user asks for
-the documented regularisation ``Riccati(regularise=ε)``, which designs on the plant with
-added sensor-noise inputs ``ε n`` and control penalties ``ε u`` and reports γ of that
-plant; the norm on the original plant is then recorded (it can only be lower).
+The formulas need ``D12`` of full column rank, ``D21`` of full row rank and no
+imaginary-axis zeros of ``(A, B2, C1, D12)`` and ``(A, B1, C2, D21)``. The state-feedback
+case (``D21 = 0``, ``C2`` of full column rank, ``D11 = 0``) needs only X∞ and gives
+``u = F2 C2⁺ y``. Any other singular problem is solved by **ε-continuation**: designs on
+plants with ε-weighted sensor noise, control penalties, process noise or state penalties
+(each relative to the plant's own gains), for ε = 1e-2, 1e-3, ... until the controller's
+verified norm on the *given* plant stops improving; that verified norm is the reported γ.
+``Riccati(regularise=ε)`` instead designs once on the plant regularised with that ε and
+reports γ of that plant (the norm on the given plant is recorded; it can only be lower).
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,6 +45,8 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
+from casgla.control._threads import dense_threads
+from casgla.control.norms import hinf_norm, lft_matrices
 from casgla.control.plant import (
     GeneralisedPlant,
     PlantBlocks,
@@ -205,6 +213,16 @@ def _unnormalise(P: _Normalised, Ak, Bk, Ck, Dk):
 
 # --- the strategy ------------------------------------------------------------------------
 @dataclass(frozen=True)
+class _Solved:
+    """One γ-iteration on fixed plant blocks: controller, γ values and diagnostics."""
+
+    K: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    gamma_c: float
+    gamma_upper: float
+    diagnostics: dict[str, Any]
+
+
+@dataclass(frozen=True)
 class Riccati:
     """γ-iteration on the X∞/Y∞ Riccati equations (see the module docstring).
 
@@ -214,19 +232,29 @@ class Riccati:
         Relative tolerance of the bisection: stops when ``γ_ub / γ_lb - 1 <= rtol``;
         ``γ_ub`` is the reported ``gamma_optimal``. In (0, 0.1]. Default 1e-5.
     margin : float
-        The central controller is built at ``γ_c = (1 + margin) γ_ub`` (the reported γ):
-        at γ* itself ``Z∞ = (I - γ⁻² Y∞X∞)⁻¹`` blows up and the controller gets poles near
-        infinity. In [0, 0.01]. Default 2e-4, so the verified norm lies within
-        ``margin + rtol`` of γ_c.
+        The central controller is built at ``γ_c = (1 + margin) γ_ub``, which is the
+        reported γ of a regular problem: at γ* itself ``Z∞ = (I - γ⁻² Y∞X∞)⁻¹`` blows up
+        and the controller gets poles near infinity. In [0, 0.01]. Default 2e-4, so the
+        verified norm lies within ``margin + rtol`` of γ_c.
     gamma_max : float
         Largest γ tried before declaring the problem infeasible [-]. Default 1e8.
     regularise : float or None
-        If set, a rank-deficient D21 (D12) is regularised by sensor-noise inputs
-        ``regularise · n`` (control penalties ``regularise · u``); γ is then that of the
-        regularised plant. ``None`` (default): a rank-deficient problem raises.
+        ``None`` (default): a singular problem (rank-deficient D12 or D21, imaginary-axis
+        zeros) is solved by ε-continuation: designs on regularised plants for
+        ``ε = eps_start, eps_start/10, ...`` down to ``eps_min``, each controller verified
+        on the plant as given; the reported γ is the best verified norm on the given plant.
+        A float ε: one design on the plant regularised with that ε; γ is then that of the
+        regularised plant (the controller is verified on it, and its norm on the given
+        plant is recorded).
     max_backoff : int
         Times γ is raised by ``10·rtol`` if the central controller at the bisection bound
         does not stabilise numerically.
+    eps_start, eps_min : float
+        Range of the continuation's relative regularisation levels (``eps_min < eps_start
+        <= 1``). Defaults 1e-2 and 1e-9.
+    continuation_rtol : float
+        The continuation stops once a tenfold smaller ε improves the verified norm on the
+        given plant by less than this relative amount; in (0, 0.1]. Default 1e-5.
     """
 
     rtol: float = 1e-5
@@ -234,6 +262,9 @@ class Riccati:
     gamma_max: float = 1e8
     regularise: float | None = None
     max_backoff: int = 4
+    eps_start: float = 1e-2
+    eps_min: float = 1e-9
+    continuation_rtol: float = 1e-5
     method: str = "riccati"
 
     def __post_init__(self):
@@ -245,61 +276,127 @@ class Riccati:
             raise ValueError(f"gamma_max [-]: must be finite and > 0, got {self.gamma_max}")
         if self.regularise is not None and not (0.0 < self.regularise < np.inf):
             raise ValueError(f"regularise [unit of y or z]: must be > 0, got {self.regularise}")
+        if not (0.0 < self.eps_min < self.eps_start <= 1.0):
+            raise ValueError(f"eps_start, eps_min [-]: need 0 < eps_min < eps_start <= 1, "
+                             f"got {self.eps_start}, {self.eps_min}")
+        if not (0.0 < self.continuation_rtol <= 0.1):
+            raise ValueError(f"continuation_rtol [-]: must be in (0, 0.1], got "
+                             f"{self.continuation_rtol}")
 
     def design(self, plant: GeneralisedPlant) -> RawDesign:
         """Run the γ-iteration on ``plant``; raises SynthesisError or ValueError."""
+        with dense_threads(plant.n_states):
+            return self._design_plant(plant)
+
+    def _design_plant(self, plant: GeneralisedPlant) -> RawDesign:
         b0 = plant.blocks()
         check_stabilisable(b0)
+        t0 = time.perf_counter()
         ny, nu = len(plant.y), len(plant.u)
         n = plant.n_states
         r12, r21 = _rank(b0.D12), _rank(b0.D21)
         state_feedback = bool(r21 < ny and np.all(b0.D21 == 0.0) and _rank(b0.C2) == n
                               and np.all(b0.D11 == 0.0) and r12 == nu
                               and np.all(b0.D22 == 0.0))
+        need12, need21 = r12 < nu, r21 < ny and not state_feedback
+        if self.regularise is not None:
+            return self._fixed_regularisation(plant, b0, state_feedback, need12, need21,
+                                              r12, r21)
+        a3, a4 = ([], []) if (need12 or need21) else _jaxis_violations(b0, state_feedback)
+        if not (need12 or need21 or a3 or a4):
+            s = self._solve(b0, state_feedback)
+            s.diagnostics["solve_time"] = time.perf_counter() - t0
+            return RawDesign(*s.K, s.gamma_c, s.diagnostics, gamma_optimal=s.gamma_upper)
+        return self._continuation(b0, state_feedback, (r12, r21), t0)
+
+    # -- singular problems: ε-continuation, verified on the given plant ---------------
+    def _continuation(self, b0: PlantBlocks, state_feedback: bool, ranks, t0) -> RawDesign:
+        nu, ny = b0.D12.shape[1], b0.D21.shape[0]
+        Ab, Bb, Cb, _ = balance_states(b0.A, np.hstack([b0.B1, b0.B2]),
+                                       np.vstack([b0.C1, b0.C2]))
+        nw, nz = b0.B1.shape[1], b0.C1.shape[0]
+        bb = PlantBlocks(Ab, Bb[:, :nw], Bb[:, nw:], Cb[:nz], Cb[nz:], b0.D11, b0.D12,
+                         b0.D21, b0.D22)
+        need12 = ranks[0] < nu
+        need21 = ranks[1] < ny and not state_feedback
+        # which regularisations the problem needs (decided once, at the largest ε)
+        probe = _regularise(bb, self.eps_start, need12, need21, False, False)
+        a3, a4 = _jaxis_violations(probe, state_feedback and not need21)
+        kinds = ([f"rank D12 = {ranks[0]} < {nu}: control penalties"] if need12 else []) + \
+            ([f"rank D21 = {ranks[1]} < {ny}: sensor noise"] if need21 else []) + \
+            ([f"jω-axis zeros {_fmt(a3)} of (A, B2, C1, D12): state penalties"] if a3
+             else []) + \
+            ([f"jω-axis zeros {_fmt(a4)} of (A, B1, C2, D21): process noise"] if a4 else [])
+        sf = state_feedback and not need21
+        steps, best, prev, hi_prev = [], None, None, None
+        eps = self.eps_start
+        while eps >= self.eps_min * (1.0 - 1e-9):
+            breg = _regularise(bb, eps, need12, need21, bool(a3), bool(a4))
+            try:
+                s = self._solve(breg, sf, start=hi_prev)
+            except (SynthesisError, np.linalg.LinAlgError, ValueError) as exc:
+                steps.append({"eps": eps, "error": str(exc)[:200]})
+                break
+            g_given = _given_norm(bb, s.K)
+            steps.append({"eps": eps, "gamma_regularised": s.gamma_c,
+                          "gamma_given": g_given, "riccati_tests": s.diagnostics[
+                              "riccati_tests"], "cond_Z": s.diagnostics["cond_Z"]})
+            hi_prev = s.gamma_upper
+            if np.isfinite(g_given) and (best is None or g_given < best[0]):
+                best = (g_given, s, eps)
+            if prev is not None and np.isfinite(g_given) and np.isfinite(prev) and \
+                    prev - g_given <= self.continuation_rtol * prev:
+                break
+            prev = g_given
+            eps /= 10.0
+        if best is None:
+            raise SynthesisError(
+                "riccati: the ε-continuation found no controller that stabilises the given "
+                f"plant ({'; '.join(kinds)}); use LMI()", {"continuation": steps})
+        g, s, eps_best = best
+        diag = dict(s.diagnostics)
+        finite = [st["gamma_given"] for st in steps if np.isfinite(st.get("gamma_given",
+                                                                           np.inf))]
+        vanishing = _vanishing(finite)
+        diag.update({"regularisation": kinds, "continuation": steps, "eps_used": eps_best,
+                     "gamma_regularised": s.gamma_c, "infimum_zero": vanishing,
+                     "solve_time": time.perf_counter() - t0})
+        if vanishing:
+            diag["infimum_note"] = (
+                "the verified norm fell by at least 2x per decade of ε down to ε = "
+                f"{steps[-1]['eps']:.0e}: the infimum of the given problem is 0 (not "
+                "attained); the reported γ is that of the controller returned")
+        return RawDesign(*s.K, float(g), diag, gamma_optimal=0.0 if vanishing else float(g))
+
+    def _fixed_regularisation(self, plant, b0, state_feedback, need12, need21, r12, r21):
+        t0 = time.perf_counter()
         fixes = []
-        if r12 < nu:
-            fixes.append(f"rank D12 = {r12} < {nu}: regularised by control penalties")
-        if r21 < ny and not state_feedback:
-            fixes.append(f"rank D21 = {r21} < {ny}: regularised by sensor noise")
-        if fixes and self.regularise is None:
-            raise ValueError(
-                f"plant: the Riccati solution needs D12 of full column rank and D21 of full "
-                f"row rank (rank D12 = {r12} of {nu}, rank D21 = {r21} of {ny}). Use LMI() "
-                f"for the exact singular problem, add a sensor-noise channel "
-                f"(gla_plant(noise=...) / with_sensor_noise), or Riccati(regularise=ε)")
-        if r12 < nu:
+        if need12:
+            fixes.append(f"rank D12 = {r12} < {len(plant.u)}: regularised by control "
+                         f"penalties")
             plant = with_control_penalty(plant, self.regularise)
-        if r21 < ny and not state_feedback:
+        if need21:
+            fixes.append(f"rank D21 = {r21} < {len(plant.y)}: regularised by sensor noise")
             plant = with_sensor_noise(plant, self.regularise)
-        a3, a4 = _jaxis_violations(plant.blocks(), state_feedback)
-        if (a3 or a4) and self.regularise is None:
-            msg = []
-            if a3:
-                msg.append(f"(A, B2, C1, D12) has invariant zero(s) on the imaginary axis at "
-                           f"s = {_fmt(a3)} rad/s (z does not see these modes)")
-            if a4:
-                msg.append(f"(A, B1, C2, D21) has invariant zero(s) on the imaginary axis at "
-                           f"s = {_fmt(a4)} rad/s (w does not drive these modes, e.g. the "
-                           f"flap actuator's integrators)")
-            raise ValueError("plant: the Riccati solution needs no imaginary-axis zeros: "
-                             + "; ".join(msg) + ". Use LMI() for the exact problem, or "
-                             "Riccati(regularise=ε) (adds ε-weighted state penalties / "
-                             "process noise on every state)")
+        a3, a4 = _jaxis_violations(plant.blocks(), state_feedback and not need21)
         if a3:
             plant = with_state_penalty(plant, self.regularise)
             fixes.append(f"jω-axis zeros {_fmt(a3)} of (A, B2, C1, D12): state penalties")
         if a4:
             plant = with_process_noise(plant, self.regularise)
             fixes.append(f"jω-axis zeros {_fmt(a4)} of (A, B1, C2, D21): process noise")
-        claim = plant if fixes else None
-        raw = self._design(plant, plant.blocks(), state_feedback, claim)
-        if fixes:
-            raw.diagnostics["regularisation"] = fixes
-        return raw
+        s = self._solve(plant.blocks(), state_feedback and not need21)
+        diag = s.diagnostics
+        diag["regularise"] = self.regularise if fixes else None
+        diag["regularisation"] = fixes
+        diag["solve_time"] = time.perf_counter() - t0
+        return RawDesign(*s.K, s.gamma_c, diag, gamma_optimal=s.gamma_upper,
+                         plant=plant if fixes else None)
 
-    def _design(self, plant, b0, state_feedback, claim):
-        ny, nu = len(plant.y), len(plant.u)
-        t0 = time.perf_counter()
+    # -- one γ-iteration on fixed, regular blocks -------------------------------------
+    def _solve(self, b0: PlantBlocks, state_feedback: bool, start: float | None = None
+               ) -> _Solved:
+        nu, ny = b0.D12.shape[1], b0.D21.shape[0]
         # state balancing: x = T xb (γ and the controller are unaffected)
         Bfull = np.hstack([b0.B1, b0.B2])
         Cfull = np.vstack([b0.C1, b0.C2])
@@ -307,10 +404,7 @@ class Riccati:
         nw, nz = b0.B1.shape[1], b0.C1.shape[0]
         b = PlantBlocks(Ab, Bb[:, :nw], Bb[:, nw:], Cb[:nz], Cb[nz:], b0.D11, b0.D12,
                         b0.D21, b0.D22)
-        if state_feedback:
-            P = _normalise_sf(b)
-        else:
-            P = _normalise(b)
+        P = _normalise_sf(b) if state_feedback else _normalise(b)
         lb = _parrott_bound(P, nu, ny) if not state_feedback else 0.0
         test = (lambda g: _feasible(P, g, nu, ny, full_info=True)) if state_feedback else \
             (lambda g: _feasible(P, g, nu, ny))
@@ -320,7 +414,7 @@ class Riccati:
             counter[0] += 1
             return test(g)
 
-        lo, hi, hi_data, last_reason = self._bracket(probe, lb)
+        lo, hi, hi_data, last_reason = self._bracket(probe, lb, start)
         # geometric bisection to the stated relative tolerance
         while hi / lo - 1.0 > self.rtol:
             mid = np.sqrt(hi * lo)
@@ -329,7 +423,8 @@ class Riccati:
                 hi, hi_data = mid, data
             else:
                 lo, last_reason = mid, why
-        # central controller, with a small back-off if it is numerically poor
+        # the central controller is built at γ_c = (1 + margin) γ_ub (the reported γ),
+        # raised by back-off steps if it does not stabilise numerically
         g_c, data, backoff = hi * (1.0 + self.margin), hi_data, 0
         if self.margin > 0:
             ok, why, data = probe(g_c)
@@ -348,27 +443,29 @@ class Riccati:
             ok, why, data = probe(g_c)
             if not ok:
                 raise SynthesisError(f"riccati: back-off γ = {g_c:.6g} infeasible ({why})")
-        dt = time.perf_counter() - t0
         diag: dict[str, Any] = {
             "gamma_lower": float(lo), "gamma_upper": float(hi), "rtol": self.rtol,
             "riccati_tests": counter[0], "last_infeasible_reason": last_reason,
             "cond_Z": condz, "backoff_steps": backoff,
             "state_feedback": bool(state_feedback), "balancing": t.tolist(),
-            "regularise": self.regularise if claim is not None else None,
-            "regularisation": [],
-            "solve_time": dt}
-        return RawDesign(Ak, Bk, Ck, Dk, float(g_c), diag, gamma_optimal=float(hi),
-                         plant=claim)
+            "regularise": None, "regularisation": []}
+        return _Solved((Ak, Bk, Ck, Dk), float(g_c), float(hi), diag)
 
-    def _bracket(self, probe, lb):
-        """Find lo < hi with hi feasible and lo infeasible (or lo = the Parrott bound)."""
+    def _bracket(self, probe, lb, start=None):
+        """Find lo < hi with hi feasible and lo infeasible (or lo = the Parrott bound).
+
+        ``start`` (a γ expected to be feasible, e.g. that of a more regularised plant)
+        replaces the default first trial ``max(2 lb, 1)``.
+        """
         floor = 1e-12
-        g = max(2.0 * lb, 1.0)
+        g = max(2.0 * lb, 1.0) if start is None or not start > lb else float(start)
+        step = 2.0 if start is None else 1.25
         ok, why, data = probe(g)
         if ok:
             hi, hi_data = g, data
             while True:
-                g = hi / 2.0
+                g = hi / step
+                step = min(step * 2.0, 16.0)
                 if g <= lb:
                     return max(lb, hi * floor), hi, hi_data, "Parrott bound"
                 if g < floor:
@@ -393,6 +490,69 @@ class Riccati:
             if ok:
                 return lo, g, data, last
             last = why
+
+
+def _regularise(b: PlantBlocks, eps: float, d12: bool, d21: bool, a3: bool, a4: bool
+                ) -> PlantBlocks:
+    """Blocks with ε-weighted extra channels, each relative to the plant's own gains.
+
+    ``d12``: control penalties ``ε s_j u_j`` appended to z, ``s_j`` the typical gain of
+    ``u_j`` into z (``max(|D12_j|, |C1| |B2_j| / |A|)``); ``d21``: sensor noise ``ε s_i n_i``
+    in each measurement, ``s_i = max(|D21_i|, |C2_i| |B1| / |A|)``; ``a3``: state penalties
+    ``ε |C1| x``; ``a4``: process noise ``ε |B1| d`` on every (balanced) state.
+    """
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = b
+    n = A.shape[0]
+    na = max(np.linalg.norm(A, 2), np.finfo(float).tiny)
+    nb1 = np.linalg.norm(B1, 2) if B1.size else 0.0
+    nc1 = np.linalg.norm(C1, 2) if C1.size else 0.0
+    nb1 = nb1 if nb1 > 0 else 1.0
+    nc1 = nc1 if nc1 > 0 else 1.0
+    if d12:
+        s = np.maximum(np.linalg.norm(D12, axis=0), nc1 * np.linalg.norm(B2, axis=0) / na)
+        s = np.where(s > 0, s, 1.0)
+        nu = B2.shape[1]
+        C1 = np.vstack([C1, np.zeros((nu, n))])
+        D11 = np.vstack([D11, np.zeros((nu, D11.shape[1]))])
+        D12 = np.vstack([D12, eps * np.diag(s)])
+    if a3:
+        C1 = np.vstack([C1, eps * nc1 * np.eye(n)])
+        D11 = np.vstack([D11, np.zeros((n, D11.shape[1]))])
+        D12 = np.vstack([D12, np.zeros((n, D12.shape[1]))])
+    if d21:
+        s = np.maximum(np.linalg.norm(D21, axis=1), np.linalg.norm(C2, axis=1) * nb1 / na)
+        s = np.where(s > 0, s, 1.0)
+        ny = C2.shape[0]
+        B1 = np.hstack([B1, np.zeros((n, ny))])
+        D11 = np.hstack([D11, np.zeros((D11.shape[0], ny))])
+        D21 = np.hstack([D21, eps * np.diag(s)])
+    if a4:
+        B1 = np.hstack([B1, eps * nb1 * np.eye(n)])
+        D11 = np.hstack([D11, np.zeros((D11.shape[0], n))])
+        D21 = np.hstack([D21, np.zeros((D21.shape[0], n))])
+    return PlantBlocks(A, B1, B2, C1, C2, D11, D12, D21, D22)
+
+
+def _given_norm(b: PlantBlocks, K) -> float:
+    """Closed-loop H∞ norm of the controller on the given blocks (inf if unstable)."""
+    if not loop_stable(b, *K):
+        return np.inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return float(hinf_norm(lft_matrices(b, *K), rtol=1e-7).value)
+
+
+def _vanishing(gammas: list[float]) -> bool:
+    """Whether the continuation's verified norms keep falling towards 0.
+
+    The regular part of a singular problem gives γ(ε) → γ* > 0 (the steps shrink); a
+    vanishing infimum gives γ(ε) ∝ ε^p. Taken as vanishing when each of the last three
+    decades of ε at least halved the norm.
+    """
+    if len(gammas) < 4:
+        return False
+    g = np.asarray(gammas[-4:])
+    return bool(np.all(g[1:] <= 0.5 * g[:-1]))
 
 
 def _fmt(modes) -> str:
