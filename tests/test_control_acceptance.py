@@ -52,8 +52,6 @@ def test_singular_benchmarks(bench):
         warnings.simplefilter("ignore", UserWarning)
         L = synthesise(bench.plant, LMI())
     _check(L)
-    with pytest.raises(ValueError, match="rank D21"):
-        synthesise(bench.plant, Riccati())
     R = synthesise(bench.plant, Riccati(regularise=1e-4))
     assert R.diagnostics["gamma_on_given_plant"] <= R.gamma_verified * (1 + 1e-9)
     # γ(ε) and the LMI's γ approach γ* from above; at ε = 1e-4 they agree within 0.5 %

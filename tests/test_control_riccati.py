@@ -60,18 +60,22 @@ def test_d22_loop_shift_keeps_gamma():
     assert abs(L.gamma_optimal / K0.gamma_optimal - 1.0) < 5e-3
 
 
-def test_singular_d21_raises_with_advice():
-    P = bm.aeroelastic_modal_plant(0)  # paper default: D21 = 0
-    with pytest.raises(ValueError, match=r"rank D21 = 0.*LMI\(\)"):
-        synthesise(P, Riccati())
+def test_singular_d21_by_continuation():
+    # paper default D21 = 0: no error any more, ε-continuation verified on the given plant
+    P = bm.aeroelastic_modal_plant(0)
+    K = synthesise(P, Riccati())
+    assert any("rank D21 = 0" in s for s in K.diagnostics["regularisation"])
+    assert abs(K.gamma_verified / K.gamma_reported - 1.0) < 1e-3
 
 
 def test_actuator_integrators_violate_jw_condition():
     # With sensor noise D21 is regular, but no gust drives the double integrator: the
-    # (A, B1, C2, D21) zeros at s = 0 make the Y∞ equation singular.
+    # (A, B1, C2, D21) zeros at s = 0 make the Y∞ equation singular; the continuation
+    # adds process noise and says why.
     P = bm.aeroelastic_modal_plant(0, noise=1e-3)
-    with pytest.raises(ValueError, match="imaginary axis at s = 0"):
-        synthesise(P, Riccati())
+    K = synthesise(P, Riccati())
+    assert any("jω-axis zeros 0" in s and "process noise" in s
+               for s in K.diagnostics["regularisation"])
 
 
 def test_regularised_riccati_is_verified_on_both_plants():

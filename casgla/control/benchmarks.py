@@ -65,6 +65,59 @@ def random_plant(seed: int, n: int, *, nw: int = 2, nu: int = 1, nz: int = 2, ny
     return plant_from_matrices(A, B1, B2, C1, C2, D11, D12, D21)
 
 
+STRUCTURES = ("d21_zero", "d12_zero", "both_singular", "infimum_zero", "lightly_damped")
+
+
+def structured_plant(seed: int, n: int, structure: str) -> GeneralisedPlant:
+    """A seeded random plant of a singular or otherwise awkward structure.
+
+    ``structure``:
+
+    * ``"d21_zero"`` — noise-free measurement (``D21 = 0``, 1 measurement);
+    * ``"d12_zero"`` — no control penalty (``D12 = 0``; 2 performance outputs);
+    * ``"both_singular"`` — ``D12 = 0`` and ``D21 = 0``;
+    * ``"infimum_zero"`` — every state actuated (``B2`` square, invertible) and measured
+      (``y = x``), ``D12 = D21 = 0``: high gain drives ``||F_l||∞`` to 0, so the infimum
+      is 0 and not attained;
+    * ``"lightly_damped"`` — the poles of :func:`random_plant` with damping ratios
+      1e-3…1e-2 on the complex pairs, ``D21 = 0`` (like the noise-free GLA plant).
+    """
+    if structure not in STRUCTURES:
+        raise ValueError(f"structure: must be one of {STRUCTURES}, got {structure!r}")
+    r = np.random.default_rng(10_000 + seed)
+    base = random_plant(seed, n, nw=2, nu=1, nz=2, ny=1)
+    A, B1, B2, C1, C2, D11, D12, D21, D22 = base.blocks()
+    if structure == "lightly_damped":
+        lam = np.linalg.eigvals(A)
+        pairs = sorted({(abs(x.imag), x.real) for x in lam if x.imag > 0})
+        A0 = np.zeros((n, n))
+        k = 0
+        for im, _ in pairs:
+            zeta = np.exp(r.uniform(np.log(1e-3), np.log(1e-2)))
+            wn = im
+            A0[k:k + 2, k:k + 2] = [[-zeta * wn, wn], [-wn, -zeta * wn]]
+            k += 2
+        for x in lam:
+            if abs(x.imag) == 0 and k < n:
+                A0[k, k] = x.real
+                k += 1
+        Q, _ = np.linalg.qr(r.standard_normal((n, n)))
+        A = Q @ A0 @ Q.T
+        D21 = np.zeros_like(D21)
+    elif structure == "d21_zero":
+        D21 = np.zeros_like(D21)
+    elif structure == "d12_zero":
+        D12 = np.zeros_like(D12)
+    elif structure == "both_singular":
+        D12, D21 = np.zeros_like(D12), np.zeros_like(D21)
+    else:  # infimum_zero
+        B2 = r.standard_normal((n, n)) + 2.0 * np.eye(n)
+        C2 = np.eye(n)
+        D12 = np.zeros((C1.shape[0], n))
+        D21 = np.zeros((n, B1.shape[1]))
+    return plant_from_matrices(A, B1, B2, C1, C2, None, D12, D21)
+
+
 # --- published benchmarks (COMPleib) -----------------------------------------------------
 @dataclass(frozen=True)
 class Benchmark:
@@ -197,6 +250,34 @@ def _he1() -> Benchmark:
     P = plant_from_matrices(A, B1, B, C1, C, None, D12, np.zeros((1, 2)))
     return Benchmark("COMPleib HE1", "Singh & Coelho 1984 (VTOL helicopter), D21 = 0", P,
                      False)
+
+
+def compleib_plant(path) -> Benchmark:
+    """A COMPleib problem from a ``.npz`` written by ``studies/compleib/convert.py``.
+
+    COMPleib (Leibfritz 2004) is not shipped with casgla; the file holds the problem's
+    matrices under COMPleib's names (``A, B1, B, C1, C, D11, D12, D21``) and ``source``.
+    Empty ``B1``/``C1`` (problems stated for stabilisation only) raise ``ValueError``.
+    """
+    from pathlib import Path
+
+    path = Path(path)
+    d = np.load(path)
+    A = d["A"]
+
+    def get(k, shape):
+        m = np.asarray(d[k], dtype=float)
+        return np.zeros(shape) if m.size == 0 else m.reshape(shape)
+
+    B1, B, C1, C = d["B1"], d["B"], d["C1"], d["C"]
+    if B1.size == 0 or C1.size == 0:
+        raise ValueError(f"{path.stem}: no B1 or C1 (not an H∞ problem)")
+    nw, nu, nz, ny = B1.shape[1], B.shape[1], C1.shape[0], C.shape[0]
+    P = plant_from_matrices(A, B1, B, C1, C, get("D11", (nz, nw)), get("D12", (nz, nu)),
+                            get("D21", (ny, nw)))
+    b = P.blocks()
+    regular = bool(np.linalg.matrix_rank(b.D12) == nu and np.linalg.matrix_rank(b.D21) == ny)
+    return Benchmark(f"COMPleib {path.stem}", str(d["source"]), P, regular)
 
 
 def benchmarks() -> tuple[Benchmark, ...]:

@@ -236,10 +236,10 @@ class ConstrainedLMI:
                 except (SynthesisError, np.linalg.LinAlgError) as exc:
                     log.append(f"γ {g * sc.gamma_factor:.6g}, margin {margin:g}: {exc}")
                     continue
-                ok, why, peaks = self._check(plant, sub, b0, (Ak, Bk, Ck, Dk), names, gusts,
-                                             g_c * sc.gamma_factor)
+                ok, why, peaks, g_a = self._check(plant, sub, b0, (Ak, Bk, Ck, Dk), names,
+                                                  gusts, g_c * sc.gamma_factor)
                 if ok:
-                    done = (g, g_c, sc, info, info_c, cond, peaks)
+                    done = (g, g_c, sc, info, info_c, cond, peaks, g_a)
                     break
                 log.append(f"γ {g * sc.gamma_factor:.6g}, margin {margin:g}: {why}")
             if done:
@@ -249,7 +249,7 @@ class ConstrainedLMI:
             diag["log"] = log
             raise SynthesisError(f"constrained-lmi: no verified controller (limits too tight "
                                  f"or numerically infeasible): {log[-3:]}", diag)
-        g, g_c, sc, info, info_c, cond, peaks = done
+        g, g_c, sc, info, info_c, cond, peaks, g_a = done
         duals = info.get("duals", [0.0] * len(limits))
         use = info.get("bound_use", [0.0] * len(limits))
         reports = [LimitReport(s, lim, float(pk), bool(pk >= 0.98 * lim or u >= 0.98))
@@ -259,27 +259,30 @@ class ConstrainedLMI:
                      "cond_I_minus_XY": cond, "margin_used": margin, "min_gamma": info,
                      "reconstruction": info_c, "log": log,
                      "solve_time": time.perf_counter() - t0})
-        return RawDesign(Ak, Bk, Ck, Dk, float(g_c * sc.gamma_factor), diag,
-                         gamma_optimal=float(g * sc.gamma_factor), w=gusts, z=perf)
+        # the certificate bounds the norm at γ_c; the controller's own norm (verified again
+        # by synthesise) is reported, and it bounds the constrained optimum from above too
+        diag["gamma_certified"] = float(g_c * sc.gamma_factor)
+        return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag,
+                         gamma_optimal=float(min(g * sc.gamma_factor, g_a)), w=gusts, z=perf)
 
     def _check(self, plant, sub, b0, K, names, gusts, gamma):
         """Stable, H∞ within γ (1 + 1e-4) and exact worst peaks within the limits?"""
         Ak, Bk, Ck, Dk = K
         if not loop_stable(b0, Ak, Bk, Ck, Dk):
-            return False, "loop not stable", None
+            return False, "loop not stable", None, np.inf
         Ks = ct.ss(Ak, Bk, Ck, Dk, inputs=list(plant.y), outputs=list(plant.u))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            g = hinf_norm(closed_loop(sub, Ks), rtol=1e-6).value
+            g = hinf_norm(closed_loop(sub, Ks), rtol=1e-7).value
         if g > gamma * (1.0 + 1e-4):
-            return False, f"norm {g:.8g} > γ_c {gamma:.8g}", None
+            return False, f"norm {g:.8g} > γ_c {gamma:.8g}", None, g
         peaks = worst_peaks(plant, Ks, names, gusts, self.gust_energy)
         lims = [self.delta_max if s == self.delta_state else self.rate_max for s in names]
         bad = [(s, float(p), lim) for s, p, lim in zip(names, peaks, lims, strict=True)
                if p > lim * (1.0 + 1e-3)]
         if bad:
-            return False, f"worst-case peaks above limits {bad}", None
-        return True, "", peaks
+            return False, f"worst-case peaks above limits {bad}", None, g
+        return True, "", peaks, g
 
     def _solve(self, sc, c_rows, nu_, g_fixed):
         """min γ (g_fixed None) or max interior margin at γ = g_fixed, with the limits.

@@ -37,7 +37,7 @@ import numpy as np
 from casgla.control._elimination import elimination_program, sgc_interior_program
 from casgla.control._sdp import INACCURATE, SOLVED, solve_clarabel, solve_cvxopt, solve_scs
 from casgla.control._threads import dense_threads
-from casgla.control.norms import hinf_norm, lft_matrices
+from casgla.control.norms import hinf_norm, lft_matrices, stability_threshold
 from casgla.control.plant import GeneralisedPlant, PlantBlocks
 from casgla.control.scaling import balance_states, check_stabilisable, loop_stable
 from casgla.control.types import RawDesign, SynthesisError
@@ -398,21 +398,40 @@ class LMI:
         diag["pass1"] = info1
         passes = [(bool(info1.get("inaccurate")), g1, 1, sc1, R1, S1)]
         ref = ric.get("gamma_verified") if ric is not None else None
-        if ref is None or not np.isfinite(ref) or g1 * factor > ref * (1 + 1e-3) or \
-                info1.get("inaccurate"):
-            # second pass in the coordinates balancing pass 1's certificate
+        if ric is not None and ric.get("infimum_zero"):
+            ref = None  # an upper bound that only says "smaller is possible"
+        # further passes, each in the coordinates balancing the previous certificate
+        # (TᵀST = T⁻¹RT⁻ᵀ diagonal), while the optimum is not confirmed to 0.1 %
+        sc, Rp, Sp = sc1, R1, S1
+        for k in range(2, 5):
+            best = min(p[1] for p in passes)
+            if ref is not None and np.isfinite(ref) and best * factor <= ref * (1 + 1e-3) \
+                    and not passes[-1][0]:
+                break
+            if (ref is None or not np.isfinite(ref)) and k > 2:
+                break
             try:
-                sc2 = transform_states(sc1, contragredient(S1, R1))
-                g2, R2, S2, info2 = self._elim_min(sc2)
-                diag["pass2"] = info2
-                passes.append((bool(info2.get("inaccurate")), g2, 2, sc2, R2, S2))
+                sc = transform_states(sc, contragredient(Sp, Rp))
+                gk, Rp, Sp, infok = self._elim_min(sc)
             except (SynthesisError, np.linalg.LinAlgError) as exc:
-                diag["pass2"] = f"failed: {exc}"
+                diag[f"pass{k}"] = f"failed: {exc}"
+                break
+            diag[f"pass{k}"] = infok
+            passes.append((bool(infok.get("inaccurate")), gk, k, sc, Rp, Sp))
         passes.sort(key=lambda p: (p[0], p[1]))
         g_s = passes[0][1]
         g_opt = g_s * factor
         margin, log, done = self.margin, [], None
-        for _ in range(3):
+        # a vanishing infimum (κ bound active, or the cross-check says so): the controller
+        # may be built well above the κ-limited γ, any γ > 0 being feasible
+        vanishing = bool(passes[0][1] is not None and (
+            diag["pass1"].get("kappa_active") or (ric is not None and ric.get("infimum_zero"))))
+        margins = [margin, min(10.0 * margin, 0.05), min(100.0 * margin, 0.05)]
+        if vanishing:
+            # in the scaled units 1 is the cross-check's verified γ (or the plant's own
+            # scale): aim at that, then at 2x and 10x it
+            margins += [max(k / max(g_s, 1e-300) - 1.0, margin) for k in (1.0, 2.0, 10.0)]
+        for margin in margins:
             g_c = (1.0 + margin) * g_s
             for _, _, k, sc, Rs, Ss in passes:
                 bound = 10.0 * max(np.linalg.norm(Rs, 2), np.linalg.norm(Ss, 2), 1.0)
@@ -430,7 +449,6 @@ class LMI:
                 log.append(f"pass {k}, margin {margin:g}: t = {info_c['t']:.3e}, {why}")
             if done:
                 break
-            margin = min(10.0 * margin, 0.05)
         if done is None:
             diag["reconstruction_log"] = log
             raise SynthesisError(f"lmi: controller reconstruction failed: {log[-3:]}", diag)
@@ -447,14 +465,39 @@ class LMI:
             msg = (f"lmi: the LMI optimum {gamma_opt:.6g} is {gamma_opt / ref - 1:.2%} above "
                    f"the Riccati route's verified {ref:.6g}: not optimal to 0.1 %")
             diag["optimality_note"] = msg
-            warnings.warn(msg, UserWarning, stacklevel=3)
         if passes[0][0]:
             diag["optimal"] = False
         if ric is not None and ric.get("infimum_zero"):
             diag["infimum_zero"] = True
             diag["infimum_note"] = ric.get("infimum_note")
             gamma_opt = 0.0
+            diag["optimal"] = True  # nothing attains the infimum; γ is the controller's
+        if not diag["optimal"] and ref is not None:
+            # the elimination did not confirm the optimum: the change-of-variables
+            # formulation (more variables, other conditioning) is tried, the better kept
+            try:
+                alt = self._design_sgc(plant)
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                diag["sgc_fallback"] = f"failed: {exc}"
+            else:
+                diag["sgc_fallback"] = {"gamma_optimal": alt.gamma_optimal,
+                                        "gamma": alt.gamma}
+                if alt.gamma_optimal < gamma_opt:
+                    d2 = dict(alt.diagnostics)
+                    d2.update({"formulation": "sgc (fallback)", "cross_check": dict(ric),
+                               "elimination": {k: diag.get(k) for k in ("pass1", "pass2")},
+                               "optimal": bool(alt.gamma_optimal <= ref * (1 + 1e-3))})
+                    if not d2["optimal"]:
+                        d2["optimality_note"] = diag.get("optimality_note")
+                    d2["solve_time"] = time.perf_counter() - t0
+                    if not d2["optimal"]:
+                        warnings.warn(d2["optimality_note"], UserWarning, stacklevel=3)
+                    return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2,
+                                     gamma_optimal=alt.gamma_optimal)
         diag["solve_time"] = time.perf_counter() - t0
+        if not diag["optimal"]:
+            warnings.warn(diag.get("optimality_note") or "lmi: inaccurate solve, the optimum "
+                          "is not confirmed", UserWarning, stacklevel=3)
         return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag, gamma_optimal=float(gamma_opt))
 
     # -- change of variables of Scherer, Gahinet & Chilali (cvxpy), kept for comparison --
@@ -496,7 +539,7 @@ class LMI:
                 except (SynthesisError, np.linalg.LinAlgError) as exc:
                     log.append(f"pass {k}, margin {margin:g}: {exc}")
                     continue
-                ok, why, _ = _self_check(b0, Ak, Bk, Ck, Dk, g_c * factor)
+                ok, why, g_a = _self_check(b0, Ak, Bk, Ck, Dk, g_c * factor)
                 if ok:
                     break
                 log.append(f"pass {k}, margin {margin:g}: t = {info_c['t']:.3e}, {why}")
@@ -510,7 +553,9 @@ class LMI:
         diag.update({"reconstruction": info_c, "reconstruction_log": log,
                      "reconstruction_pass": k, "cond_I_minus_XY": cond, "margin_used": margin,
                      "solve_time": time.perf_counter() - t0})
-        return RawDesign(Ak, Bk, Ck, Dk, float(g_c * factor), diag, gamma_optimal=float(g_opt))
+        diag["gamma_certified"] = float(g_c * factor)
+        return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag,
+                         gamma_optimal=float(min(g_opt, g_a)))
 
     def _min_gamma(self, sc: Scaled, kappa: float):
         b = sc.b
@@ -550,7 +595,11 @@ def _self_check(b: PlantBlocks, Ak, Bk, Ck, Dk, gamma: float) -> tuple[bool, str
         return False, "loop not stable", np.inf
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        g = hinf_norm(lft_matrices(b, Ak, Bk, Ck, Dk), rtol=1e-7).value
+        r = hinf_norm(lft_matrices(b, Ak, Bk, Ck, Dk), rtol=1e-7,
+                      stability_threshold=stability_threshold(b.A))
+    if not r.stable:
+        return False, "loop not verifiably stable", np.inf
+    g = r.value
     if g > gamma * (1.0 + 1e-4):
         return False, f"norm {g:.8g} > γ_c {gamma:.8g}", g
     return True, "", g

@@ -40,7 +40,7 @@ class NormResult:
     iterations : int
         Hamiltonian eigenvalue problems solved.
     stable : bool
-        Whether all poles satisfy ``Re λ < -stability_margin·max(1, |λ|)``.
+        Whether all poles are verifiably in the left half plane (:func:`is_stable`).
     restarted : bool
         The grid found a value above the Hamiltonian bracket (a missed crossing) and the
         iteration was restarted from it.
@@ -142,17 +142,57 @@ def _refine(A, B, C, D, w0, grid):
     return (wr, vr) if vr >= v0 else (w0, v0)
 
 
-def is_stable(A: np.ndarray, *, margin: float = 1e-10) -> bool:
-    """``True`` if every eigenvalue has ``Re λ < -margin·max(1, |λ|)``."""
+def is_stable(A: np.ndarray, *, margin: float = 1e-10, threshold: float | None = None
+              ) -> bool:
+    """Whether every eigenvalue of ``A`` is in the open left half plane, verifiably.
+
+    ``Re λ < -max(margin·max(1, |λ|), threshold, 10 ε κ(λ) ||A||)``: besides the margin
+    (``threshold``, e.g. :func:`stability_threshold` of the plant), a pole must lie left of
+    the axis by more than its own rounding error, ``ε κ(λ) ||A||`` with ``κ(λ)`` the
+    eigenvalue's condition number (a pole at -8e-9 rad/s in a loop with controller poles at
+    1e7 rad/s cannot be told from one on the axis).
+    """
     A = np.asarray(A, dtype=float)
     if A.size == 0:
         return True
+    return bool(np.all(_stability_slack(A, margin, threshold) < 0.0))
+
+
+def _stability_slack(A: np.ndarray, margin: float, threshold: float | None) -> np.ndarray:
+    """``Re λ + bound`` per eigenvalue (negative = verifiably stable)."""
+    lam, vl, vr = sla.eig(A, left=True, right=True)
+    # κ(λ) = ||x|| ||y|| / |yᴴ x| (eig normalises both to unit length)
+    dots = np.abs(np.sum(np.conj(vl) * vr, axis=0))
+    kappa = np.where(dots > 0, 1.0 / np.maximum(dots, 1e-300), np.inf)
+    scale = float(np.linalg.norm(A, 2))
+    bound = np.maximum(margin * np.maximum(1.0, np.abs(lam)),
+                       10.0 * np.finfo(float).eps * np.minimum(kappa, 1e16) * scale)
+    if threshold is not None:
+        bound = np.maximum(bound, threshold)
+    return lam.real + bound
+
+
+def stability_threshold(A_plant: np.ndarray, rtol: float = 1e-8) -> float:
+    """Decay rate below which a closed-loop pole of this plant counts as unstable [1/s].
+
+    ``rtol · ||A||`` of the (balanced) plant, i.e. relative to the plant's own fastest
+    dynamics, but at most half the slowest decay rate of the plant's own stable poles (a
+    controller cannot be blamed for those).
+    """
+    A = np.asarray(A_plant, dtype=float)
+    if A.size == 0:
+        return 0.0
+    Ab, _, _, _ = balance_states(A, np.zeros((A.shape[0], 0)), np.zeros((0, A.shape[0])))
+    thr = rtol * float(np.linalg.norm(Ab, 2))
     lam = np.linalg.eigvals(A)
-    return bool(np.all(lam.real < -margin * np.maximum(1.0, np.abs(lam))))
+    slow = -lam.real[lam.real < 0.0]
+    if slow.size:
+        thr = min(thr, 0.5 * float(slow.min()))
+    return thr
 
 
 def hinf_norm(sys, *, rtol: float = 1e-7, stability_margin: float = 1e-10,
-              max_iter: int = 100) -> NormResult:
+              stability_threshold: float | None = None, max_iter: int = 100) -> NormResult:
     """H∞ norm of a continuous-time state-space system.
 
     Parameters
@@ -162,6 +202,10 @@ def hinf_norm(sys, *, rtol: float = 1e-7, stability_margin: float = 1e-10,
         Relative width of the final bracket, ``(upper - lower) <= 2·rtol·lower``; in (0, 0.1].
     stability_margin : float
         Poles with ``Re λ >= -stability_margin·max(1, |λ|)`` count as unstable [-].
+    stability_threshold : float, optional
+        Also poles with ``Re λ >= -stability_threshold`` [1/s] (e.g.
+        :func:`stability_threshold` of the open-loop plant); poles within their own
+        rounding error of the axis always count as unstable (:func:`is_stable`).
     max_iter : int
         Cap on Hamiltonian iterations (each iteration is one 2n×2n eigenproblem).
 
@@ -188,7 +232,7 @@ def hinf_norm(sys, *, rtol: float = 1e-7, stability_margin: float = 1e-10,
     if n == 0:
         return NormResult(dnorm, np.inf, dnorm, dnorm, dnorm, np.inf, 0, True)
     lam = np.linalg.eigvals(A)
-    if not np.all(lam.real < -stability_margin * np.maximum(1.0, np.abs(lam))):
+    if not is_stable(A, margin=stability_margin, threshold=stability_threshold):
         warnings.warn(f"hinf_norm: system is not stable (max Re λ = {lam.real.max():.3e} "
                       f"rad/s); returning inf", UserWarning, stacklevel=2)
         return NormResult(np.inf, np.nan, np.inf, np.inf, np.inf, np.nan, 0, False)

@@ -46,7 +46,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from casgla.control._threads import dense_threads
-from casgla.control.norms import hinf_norm, lft_matrices
+from casgla.control.norms import hinf_norm, lft_matrices, stability_threshold
 from casgla.control.plant import (
     GeneralisedPlant,
     PlantBlocks,
@@ -344,6 +344,9 @@ class Riccati:
             hi_prev = s.gamma_upper
             if np.isfinite(g_given) and (best is None or g_given < best[0]):
                 best = (g_given, s, eps)
+            if _vanishing([st["gamma_given"] for st in steps
+                           if np.isfinite(st.get("gamma_given", np.inf))]):
+                break  # the infimum is 0; smaller ε only buys gain, not information
             if prev is not None and np.isfinite(g_given) and np.isfinite(prev) and \
                     prev - g_given <= self.continuation_rtol * prev:
                 break
@@ -363,9 +366,10 @@ class Riccati:
                      "solve_time": time.perf_counter() - t0})
         if vanishing:
             diag["infimum_note"] = (
-                "the verified norm fell by at least 2x per decade of ε down to ε = "
-                f"{steps[-1]['eps']:.0e}: the infimum of the given problem is 0 (not "
-                "attained); the reported γ is that of the controller returned")
+                "the verified norm fell by at least 2x per decade of ε over three decades "
+                f"(to ε = {steps[-1]['eps']:.0e}): the infimum of the given problem is 0 "
+                "(not attained, higher gain does better); the reported γ is that of the "
+                "controller returned")
         return RawDesign(*s.K, float(g), diag, gamma_optimal=0.0 if vanishing else float(g))
 
     def _fixed_regularisation(self, plant, b0, state_feedback, need12, need21, r12, r21):
@@ -539,7 +543,9 @@ def _given_norm(b: PlantBlocks, K) -> float:
         return np.inf
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        return float(hinf_norm(lft_matrices(b, *K), rtol=1e-7).value)
+        r = hinf_norm(lft_matrices(b, *K), rtol=1e-7,
+                      stability_threshold=stability_threshold(b.A))
+    return float(r.value) if r.stable else np.inf
 
 
 def _vanishing(gammas: list[float]) -> bool:

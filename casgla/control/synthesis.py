@@ -9,7 +9,7 @@ from typing import Any
 import control as ct
 import numpy as np
 
-from casgla.control.norms import closed_loop, hinf_norm
+from casgla.control.norms import closed_loop, hinf_norm, stability_threshold
 from casgla.control.plant import GeneralisedPlant
 from casgla.control.types import (
     Controller,
@@ -32,8 +32,9 @@ def synthesise(plant: GeneralisedPlant, strategy: Strategy, *,
     strategy : Riccati | Hinfsyn | LMI | ConstrainedLMI | WeightedLimits
         The synthesis method and its options.
     verify_rtol : float
-        The recomputed closed-loop norm may exceed the method's γ by at most this relative
-        amount; in [0, 1). Default 1e-3.
+        The recomputed closed-loop norm must equal the method's γ within this relative
+        amount, both ways (a γ above what the controller achieves is as wrong as one below
+        it); in [0, 1). Default 1e-3.
 
     Returns
     -------
@@ -48,7 +49,8 @@ def synthesise(plant: GeneralisedPlant, strategy: Strategy, *,
     SynthesisError
         The method failed (infeasible, solver error, timeout).
     VerificationError
-        The returned controller does not stabilise the plant or exceeds its reported γ.
+        The returned controller does not stabilise the plant, or its closed-loop norm
+        differs from the reported γ by more than ``verify_rtol``.
     """
     if not isinstance(plant, GeneralisedPlant):
         raise ValueError(f"plant: a GeneralisedPlant is required, got {type(plant).__name__}")
@@ -80,13 +82,17 @@ def verify_design(plant: GeneralisedPlant, raw: RawDesign, *, method: str, solve
     loop = closed_loop(claim, K, w=raw.w, z=raw.z)
     poles = np.linalg.eigvals(np.asarray(loop.A)) if loop.nstates else np.zeros(0)
     diag: dict[str, Any] = dict(raw.diagnostics)
+    thr = stability_threshold(np.asarray(claim.system.A))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # unstable → inf, handled below
-        norm = hinf_norm(loop)
+        norm = hinf_norm(loop, stability_threshold=thr)
+    diag["stability_threshold"] = thr
     if not norm.stable:
         raise VerificationError(
-            f"{method}: the controller does not stabilise the plant (max Re λ = "
-            f"{poles.real.max():.3e} rad/s)", method=method, gamma_reported=raw.gamma,
+            f"{method}: the controller does not stabilise the plant verifiably (max Re λ = "
+            f"{poles.real.max():.3e} rad/s; a closed-loop pole must decay faster than "
+            f"{thr:.3e} 1/s, 1e-8 of the plant's own scale, and lie left of the axis by "
+            f"more than its rounding error)", method=method, gamma_reported=raw.gamma,
             gamma_verified=np.inf, system=K, diagnostics=diag)
     g = norm.value
     diag.update({"verify_rtol": verify_rtol, "norm_peak_frequency": norm.frequency,
@@ -95,6 +101,12 @@ def verify_design(plant: GeneralisedPlant, raw: RawDesign, *, method: str, solve
         raise VerificationError(
             f"{method}: verified closed-loop norm {g:.8g} exceeds the reported γ "
             f"{raw.gamma:.8g} by {(g / raw.gamma - 1.0) if raw.gamma else np.inf:.3e} "
+            f"(> {verify_rtol:g})", method=method, gamma_reported=raw.gamma,
+            gamma_verified=g, system=K, diagnostics=diag)
+    if g < raw.gamma * (1.0 - verify_rtol):
+        raise VerificationError(
+            f"{method}: reported γ {raw.gamma:.8g} is {raw.gamma / g - 1.0 if g else np.inf:.3e} "
+            f"above the verified closed-loop norm {g:.8g} of its own controller "
             f"(> {verify_rtol:g})", method=method, gamma_reported=raw.gamma,
             gamma_verified=g, system=K, diagnostics=diag)
     if raw.plant is not None:
