@@ -1,27 +1,34 @@
-"""H∞ output-feedback synthesis by the bounded-real-lemma LMI (cvxpy + CLARABEL / SCS).
+"""H∞ output-feedback synthesis by linear matrix inequalities.
 
-Change of variables of Scherer, Gahinet & Chilali (1997) (equivalently Gahinet & Apkarian
-1994 without elimination): with the closed-loop Lyapunov matrix ``P = [[X, U], [Uᵀ, *]]``,
-``P⁻¹ = [[Y, V], [Vᵀ, *]]`` and the new variables ``Â, B̂, Ĉ, D̂``, the condition
-``||F_l(P, K)||∞ < γ`` for a full-order controller is the LMI ::
+Default (``LMI(formulation="elimination")``): the γ search uses the LMIs of Gahinet &
+Apkarian (1994) with the controller eliminated (variables ``R, S`` and γ only, see
+:mod:`casgla.control._elimination`), the controller is then reconstructed from the
+change-of-variables LMI of Scherer, Gahinet & Chilali (1997) at ``γ_c = (1 + margin) γ_opt``::
 
     [[𝒜 + 𝒜ᵀ, ℬ, 𝒞ᵀ], [ℬᵀ, -γI, 𝒟ᵀ], [𝒞, 𝒟, -γI]] < 0,     [[Y, I], [I, X]] > 0,
     𝒜 = [[A Y + B2 Ĉ, A + B2 D̂ C2], [Â, X A + B̂ C2]],   ℬ = [[B1 + B2 D̂ D21], [X B1 + B̂ D21]],
-    𝒞 = [C1 Y + D12 Ĉ, C1 + D12 D̂ C2],                     𝒟 = D11 + D12 D̂ D21.
+    𝒞 = [C1 Y + D12 Ĉ, C1 + D12 D̂ C2],                     𝒟 = D11 + D12 D̂ D21,
 
-It needs no rank condition on D12 or D21, so it solves the singular problems (e.g. the
-paper's noise-free measurement, D21 = 0) exactly. Steps:
+with the most interior ``X - Y⁻¹`` (max t, ``X - Y⁻¹ ≥ tI``), so that ``U Vᵀ = I - X Y`` is
+well conditioned. Neither needs a rank condition on D12 or D21. Both programs are built as
+sparse cone programs and solved by CLARABEL (CVXOPT, then SCS with a small budget, if it
+fails outright). Steps:
 
-1. loop shifting for D22 (as in :mod:`casgla.control.riccati`); diagonal state balancing;
-   u and y rescaled to unit-norm columns of ``[B2; D12]`` and rows of ``[C2, D21]``; z
-   scaled by a scalar so that the optimal γ is O(1) (a first solve estimates it);
-2. minimise γ (the reported ``gamma_optimal``);
-3. at ``γ_c = (1 + margin) γ_opt`` (the reported γ) re-solve for the most interior
-   ``X - Y⁻¹`` (maximise t with ``[[Y, I], [I, X - tI]] ≥ 0``, ``X, Y ≤ κ I``) so that the
-   reconstruction ``U Vᵀ = I - X Y`` is well conditioned;
-4. reconstruct ``A_K, B_K, C_K, D_K`` and undo the scalings.
+1. the Riccati route (ε-continuation where singular) gives a verified γ: it scales ``z``
+   by ``1/γ_ric`` (so the scaled optimum is ≈ 1) and is the cross-check of step 3;
+2. loop shifting for D22; diagonal state balancing; u and y rescaled to unit-norm columns
+   of ``[B2; D12]`` and rows of ``[C2, D21]``;
+3. min γ; while it is not within 0.1 % of the cross-check, up to three more passes in the
+   coordinates that balance the previous certificate (``TᵀST = T⁻¹RT⁻ᵀ``), then the
+   change-of-variables formulation (cvxpy); ``diagnostics["optimal"]`` says whether the
+   optimum was confirmed (a ``UserWarning`` if not);
+4. reconstruction, self-check (stable loop, norm ≤ γ_c (1 + 1e-4)), retried at 10× and 100×
+   the margin; the reported γ is the controller's own verified norm;
+5. a vanishing infimum (the cross-check finds γ(ε) → 0) is reported: ``gamma_optimal = 0``,
+   ``diagnostics["infimum_zero"]``.
 
-The cvxpy status is checked: an infeasible problem raises, an inaccurate one warns.
+``LMI(formulation="sgc")`` is the earlier method (cvxpy): two passes of the change of
+variables for min γ, the same reconstruction.
 """
 
 from __future__ import annotations
@@ -69,6 +76,9 @@ class Scaled:
 
 def scale_plant(b0: PlantBlocks, sz: float = 1.0, sw: float = 1.0) -> Scaled:
     """Balance states, normalise u and y, scale z by 1/sz and w by 1/sw; drop D22.
+
+    The elimination design passes ``sz`` = the cross-check's γ; the ``"sgc"`` formulation
+    and the constrained design leave z unscaled (``sz = 1``).
 
     Scaling z by ``1/sz`` and w by ``1/sw`` maps γ to ``γ/(sz sw)`` and the LMI variables
     to ``X·sw/sz`` and ``Y·sz/sw``.
@@ -238,9 +248,11 @@ class LMI:
     Parameters
     ----------
     solver : str
-        cvxpy SDP solver, ``"CLARABEL"`` (default) or ``"SCS"``.
+        SDP solver, ``"CLARABEL"`` (default), ``"CVXOPT"`` or ``"SCS"`` (the ``"sgc"``
+        formulation: CLARABEL or SCS through cvxpy).
     fallback : str or None
-        Solver tried if the first fails (default ``"SCS"``).
+        Solver tried if the first fails outright (default ``"CVXOPT"``; SCS with a small
+        budget after it). ``None``: no fallback.
     margin : float
         Controller built at ``(1 + margin) γ_opt`` (the reported γ); in [1e-6, 0.01].
         Default 2e-4. If the reconstruction is numerically poor (``X - Y⁻¹`` not
@@ -255,6 +267,11 @@ class LMI:
     time_limit : float or None
         Wall-time budget of the whole design [s] (passed to the solvers as their time
         limits); exceeding it raises :class:`SynthesisError`. Default: none.
+    formulation : str
+        ``"elimination"`` (default, see the module docstring) or ``"sgc"``.
+    cross_check : bool
+        Run the Riccati route first (scale estimate, optimality cross-check, vanishing
+        infimum); default True.
     """
 
     solver: str = "CLARABEL"
