@@ -11,8 +11,9 @@ change-of-variables LMI of Scherer, Gahinet & Chilali (1997) at ``γ_c = (1 + ma
 
 with the most interior ``X - Y⁻¹`` (max t, ``X - Y⁻¹ ≥ tI``), so that ``U Vᵀ = I - X Y`` is
 well conditioned. Neither needs a rank condition on D12 or D21. Both programs are built as
-sparse cone programs and solved by CLARABEL (CVXOPT, then SCS with a small budget, if it
-fails outright). Steps:
+sparse cone programs and solved by CLARABEL; if that fails outright the design falls back
+to the change-of-variables formulation through cvxpy (``solver="CVXOPT"`` or ``"SCS"``
+select another solver for the direct programs). Steps:
 
 1. the Riccati route (ε-continuation where singular) gives a verified γ: it scales ``z``
    by ``1/γ_ric`` (so the scaled optimum is ≈ 1) and is the cross-check of step 3;
@@ -251,8 +252,8 @@ class LMI:
         SDP solver, ``"CLARABEL"`` (default), ``"CVXOPT"`` or ``"SCS"`` (the ``"sgc"``
         formulation: CLARABEL or SCS through cvxpy).
     fallback : str or None
-        Solver tried if the first fails outright (default ``"CVXOPT"``; SCS with a small
-        budget after it). ``None``: no fallback.
+        Solver tried if the first fails outright (then SCS with a small budget); default
+        ``None``: a failed direct program falls back to the ``"sgc"`` formulation.
     margin : float
         Controller built at ``(1 + margin) γ_opt`` (the reported γ); in [1e-6, 0.01].
         Default 2e-4. If the reconstruction is numerically poor (``X - Y⁻¹`` not
@@ -275,7 +276,7 @@ class LMI:
     """
 
     solver: str = "CLARABEL"
-    fallback: str | None = "CVXOPT"
+    fallback: str | None = None
     margin: float = 2e-4
     kappa: float = 1e6
     eps: float = 1e-9
@@ -411,7 +412,26 @@ class LMI:
             and np.isfinite(ric["gamma_verified"]) else 1.0
         sc1 = scale_plant(b0, sz=sz)
         factor = sc1.gamma_factor
-        g1, R1, S1, info1 = self._elim_min(sc1)
+        try:
+            g1, R1, S1, info1 = self._elim_min(sc1)
+        except SynthesisError as exc:
+            # the direct program failed numerically: the change-of-variables formulation
+            # (cvxpy) is the fallback, with the same cross-check
+            alt = self._design_sgc(plant)
+            d2 = dict(alt.diagnostics)
+            d2.update({"formulation": "sgc (fallback)", "elimination": f"failed: {exc}",
+                       "cross_check": dict(ric) if ric is not None else None})
+            ref = ric.get("gamma_verified") if ric is not None else None
+            d2["optimal"] = bool(ref is None or not np.isfinite(ref) or
+                                 alt.gamma_optimal <= ref * (1 + 1e-3))
+            if not d2["optimal"]:
+                d2["optimality_note"] = (f"lmi: the LMI optimum {alt.gamma_optimal:.6g} is "
+                                         f"{alt.gamma_optimal / ref - 1:.2%} above the Riccati "
+                                         f"route's verified {ref:.6g}")
+                warnings.warn(d2["optimality_note"], UserWarning, stacklevel=3)
+            d2["solve_time"] = time.perf_counter() - t0
+            return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2,
+                             gamma_optimal=alt.gamma_optimal)
         diag["pass1"] = info1
         passes = [(bool(info1.get("inaccurate")), g1, 1, sc1, R1, S1)]
         ref = ric.get("gamma_verified") if ric is not None else None

@@ -61,7 +61,10 @@ def timed(make, plant, repeats: int):
     return best, err
 
 
-def verified(make, plant, synth):
+def verified(make, plant, synth, pkg=None):
+    if pkg is not None:  # the baseline package's own plant type
+        names = {k: getattr(plant, k) for k in ("w", "u", "z", "y", "states")}
+        plant = pkg.plant_from_matrices(*plant.blocks(), **names)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
@@ -126,13 +129,13 @@ def main(argv=None) -> int:
         if n in lmi_orders:
             for s in solvers:
                 row[f"lmi_{s}"], row[f"lmi_{s}_error"] = timed(
-                    lambda s=s: LMI(solver=s, fallback=None, time_limit=300.0), P, 1)
+                    lambda s=s: LMI(solver=s, fallback=None, time_limit=120.0), P, 1)
             row["lmi_default"], _ = timed(lambda: LMI(time_limit=300.0), P, 1)
             row["lmi_gamma_verified"] = verified(LMI, P, synthesise)
             row["riccati_gamma_verified"] = verified(Riccati, P, synthesise)
             if base is not None:
                 row["lmi_baseline"], _ = timed(lambda: base.LMI(time_limit=300.0), P, 1)
-                row["lmi_baseline_gamma_verified"] = verified(base.LMI, P, base.synthesise)
+                row["lmi_baseline_gamma_verified"] = verified(base.LMI, P, base.synthesise, base)
                 if row["lmi_default"] and row["lmi_baseline"]:
                     row["lmi_speedup"] = row["lmi_baseline"] / row["lmi_default"]
         print({k: v for k, v in row.items() if not k.endswith("_error") or v}, flush=True)
@@ -147,11 +150,11 @@ def main(argv=None) -> int:
         gla["riccati_gamma_verified"] = verified(Riccati, P, synthesise)
         for s in solvers:
             gla[f"lmi_{s}"], gla[f"lmi_{s}_error"] = timed(
-                lambda s=s: LMI(solver=s, fallback=None, time_limit=300.0), P, 1)
+                lambda s=s: LMI(solver=s, fallback=None, time_limit=120.0), P, 1)
         if base is not None:
             gla["lmi_baseline"], gla["lmi_baseline_error"] = timed(
                 lambda: base.LMI(time_limit=600.0), P, 1)
-            gla["lmi_baseline_gamma_verified"] = verified(base.LMI, P, base.synthesise)
+            gla["lmi_baseline_gamma_verified"] = verified(base.LMI, P, base.synthesise, base)
             if gla["lmi"] and gla["lmi_baseline"]:
                 gla["lmi_speedup"] = gla["lmi_baseline"] / gla["lmi"]
         print(gla, flush=True)
