@@ -56,6 +56,8 @@ class Program:
 
     variables: list[Var] = field(default_factory=list)
     lmis: list[tuple[np.ndarray, np.ndarray, int]] = field(default_factory=list)
+    #: linear equalities ``f0 + G x = 0`` (rows)
+    eqs: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     _basis: dict[int, np.ndarray] = field(default_factory=dict)
 
     @property
@@ -77,6 +79,25 @@ class Program:
         if sign == ">=":
             f0, G = -f0, -G
         self.lmis.append((f0, G, e.m))
+
+    def zero(self, e: Expr) -> None:
+        """Add ``e = 0`` entrywise (not symmetrised; identically zero rows are dropped)."""
+        G = np.zeros((e.m * e.m, self.n))
+        for v in self.variables:
+            if v.offset in e.G:
+                G[:, v.offset:v.offset + v.size] = e.G[v.offset]
+        keep = np.any(G != 0.0, axis=1) | (e.f0 != 0.0)
+        if np.any(keep):
+            self.eqs.append((e.f0[keep], G[keep]))
+
+    def _equalities(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(f0, G)`` of all equalities stacked (zero rows if none)."""
+        if not self.eqs:
+            return np.zeros(0), np.zeros((0, self.n))
+        f0 = np.concatenate([f for f, _ in self.eqs])
+        G = np.vstack([np.hstack([g, np.zeros((g.shape[0], self.n - g.shape[1]))])
+                       for _, g in self.eqs])
+        return f0, G
 
     def _D(self, v: Var) -> np.ndarray:
         if v.offset not in self._basis:
@@ -165,6 +186,11 @@ def solve_clarabel(prog: Program, c: np.ndarray, *, tol: float = 1e-8,
     import clarabel
 
     rows_A, b, cones = [], [], []
+    e0, Ge = prog._equalities()
+    if e0.size:  # f0 + G x = 0  ⇔  s = -f0 - G x ∈ {0}
+        rows_A.append(sp.csr_matrix(Ge))
+        b.append(-e0)
+        cones.append(clarabel.ZeroConeT(e0.size))
     for f0, G, m in prog.lmis:
         idx, wt = _svec_rows(m)
         # F(x) ≼ 0  ⇔  s = -F(x) = -f0 - G x ∈ PSD:  b = -f0, A = G
@@ -196,6 +222,10 @@ def solve_scs(prog: Program, c: np.ndarray, *, tol: float = 1e-8, max_iters: int
     import scs
 
     rows_A, b, sizes = [], [], []
+    e0, Ge = prog._equalities()
+    if e0.size:
+        rows_A.append(sp.csr_matrix(Ge))
+        b.append(-e0)
     for f0, G, m in prog.lmis:
         # SCS: lower triangle, column-major (= upper, row-major), √2 off the diagonal
         idx, wt = [], []
@@ -212,7 +242,10 @@ def solve_scs(prog: Program, c: np.ndarray, *, tol: float = 1e-8, max_iters: int
     kw = {"verbose": False, "eps_abs": tol, "eps_rel": tol, "max_iters": max_iters}
     if time_limit is not None:
         kw["time_limit_secs"] = max(float(time_limit), 1e-3)
-    solver = scs.SCS(data, {"s": sizes}, **kw)
+    cone = {"s": sizes}
+    if e0.size:
+        cone["z"] = int(e0.size)
+    solver = scs.SCS(data, cone, **kw)
     r = solver.solve()
     info = r["info"]
     return Solution(np.asarray(r["x"], dtype=float), str(info["status"]),
@@ -243,8 +276,11 @@ def solve_cvxopt(prog: Program, c: np.ndarray, *, tol: float = 1e-8, max_iter: i
           for f0, _, m in prog.lmis]
     opts = {"show_progress": False, "abstol": tol, "reltol": tol, "feastol": tol,
             "maxiters": max_iter}
+    e0, Ge = prog._equalities()
+    eq = {} if not e0.size else {"A": cvxopt.matrix(Ge), "b": cvxopt.matrix(-e0)}
     t0 = _time.perf_counter()
-    r = solvers.sdp(cvxopt.matrix(np.asarray(c, dtype=float)), Gs=Gs, hs=hs, options=opts)
+    r = solvers.sdp(cvxopt.matrix(np.asarray(c, dtype=float)), Gs=Gs, hs=hs, options=opts,
+                    **eq)
     dt = _time.perf_counter() - t0
     x = np.array(r["x"]).ravel() if r["x"] is not None else np.full(prog.n, np.nan)
     status = {"optimal": "Solved", "unknown": "AlmostSolved", "primal infeasible":

@@ -31,22 +31,27 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import control as ct
-import cvxpy as cp
 import numpy as np
 
+from casgla.control._multiobjective import multiobjective_program
+from casgla.control._threads import dense_threads
 from casgla.control.lmi import (
+    CERT_FLOOR,
     LMI,
-    brl_lmi,
+    _self_check,
     contragredient,
-    coupling,
-    lmi_variables,
     reconstruct,
     scale_plant,
-    solve,
     transform_states,
     unscale,
 )
-from casgla.control.norms import closed_loop, energy_to_peak, hinf_norm
+from casgla.control.norms import (
+    closed_loop,
+    controller_matrices,
+    energy_to_peak,
+    hinf_norm,
+    lft_matrices,
+)
 from casgla.control.plant import GeneralisedPlant, with_state_weights
 from casgla.control.scaling import check_stabilisable, loop_stable
 from casgla.control.types import RawDesign, SynthesisError
@@ -107,20 +112,119 @@ def _gust_names(plant, gusts):
     return gusts
 
 
+def _peak_rows(b, K, rows: np.ndarray, drows: np.ndarray):
+    """Closed-loop ``(A, B, C_e, D_e)`` from the gusts to ``e = rows x + drows u``."""
+    Ak, Bk, Ck, Dk = K
+    A, B, _, _ = lft_matrices(b, Ak, Bk, Ck, Dk)
+    ny, nu = b.D22.shape
+    S = np.linalg.solve(np.eye(ny) - b.D22 @ Dk, np.eye(ny))
+    Cku = np.linalg.solve(np.eye(nu) - Dk @ b.D22, Ck)
+    Ce = np.hstack([rows + drows @ Dk @ S @ b.C2, drows @ Cku])
+    De = drows @ Dk @ S @ b.D21
+    return A, B, Ce, De
+
+
+def _exact_peaks(b, K, rows, drows, energy: float) -> np.ndarray:
+    """Exact worst-case peaks ``sqrt(E (C_e W C_eᵀ)_ii)`` (inf with a feedthrough)."""
+    A, B, Ce, De = _peak_rows(b, K, rows, drows)
+    out = np.full(Ce.shape[0], np.inf)
+    ok = ~np.any(De != 0.0, axis=1)
+    if np.any(ok):
+        out[ok] = np.sqrt(energy) * energy_to_peak((A, B, Ce[ok], np.zeros((ok.sum(),
+                                                                             B.shape[1]))))
+    return out
+
+
+def worst_case_peak(plant: GeneralisedPlant, controller: ct.StateSpace, c, d=None, *,
+                    energy: float, gusts: Sequence[str] | None = None) -> float:
+    """Exact worst-case peak of a closed-loop output over inputs of bounded energy.
+
+    For the closed loop ``ξ' = A ξ + B w`` of ``plant`` and ``controller`` and the output
+    ``e = c x + d u`` (``x`` the plant states, ``u`` its control inputs), the largest
+    ``sup_t |e_i(t)|`` over all ``w`` with ``∫ Σ w² dt ≤ energy`` is
+    ``sqrt(energy · max_i (C_e W C_eᵀ)_ii)``, ``W`` the controllability Gramian of the
+    loop (Wilson 1989; attained by the time-reversed impulse response).
+
+    Parameters
+    ----------
+    plant : GeneralisedPlant
+    controller : control.StateSpace
+        ``u = K y`` (inputs named as ``plant.y``, outputs as ``plant.u``).
+    c : array_like, shape (n_states,) or (k, n_states)
+        Output row(s) over the plant states [unit of e per unit of x].
+    d : array_like, shape (n_u,) or (k, n_u), optional
+        Output row(s) over the control inputs (default 0).
+    energy : float
+        Input energy bound ``E`` [unit of w² · s]; > 0.
+    gusts : sequence of str, optional
+        Exogenous inputs that carry the energy (default: all of ``plant.w``).
+
+    Returns
+    -------
+    float
+        Worst-case peak [unit of e]; inf if the loop has a feedthrough from ``w`` to ``e``.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, ``energy <= 0``, or a closed loop that is not stable.
+    """
+    energy = _positive(energy, "energy", "unit of w^2 s")
+    if energy is None:
+        raise ValueError("energy [unit of w^2 s]: required")
+    gusts = _gust_names(plant, gusts)
+    rows, drows = _rows(plant, c, d, "c", "d")
+    sub = plant.select(w=gusts, z=plant.z[:1])
+    K = controller_matrices(plant, controller)
+    return float(np.max(_exact_peaks(sub.blocks(), K, rows, drows, energy)))
+
+
+def _rows(plant, c, d, cname, dname):
+    n, nu = plant.n_states, len(plant.u)
+    rows = np.atleast_2d(np.asarray(c, dtype=float))
+    if rows.shape[1] != n or not np.all(np.isfinite(rows)):
+        raise ValueError(f"{cname}: a finite row over the {n} plant states is required, got "
+                         f"shape {np.shape(c)}")
+    drows = np.zeros((rows.shape[0], nu)) if d is None else \
+        np.atleast_2d(np.asarray(d, dtype=float))
+    if drows.shape != (rows.shape[0], nu) or not np.all(np.isfinite(drows)):
+        raise ValueError(f"{dname}: a finite row over the {nu} control inputs {plant.u} is "
+                         f"required, got shape {np.shape(d)}")
+    return rows, drows
+
+
 def worst_peaks(plant: GeneralisedPlant, controller: ct.StateSpace, states: Sequence[str],
                 gusts: Sequence[str], energy: float) -> np.ndarray:
     """Exact worst-case peaks of plant states over gusts with ``∫ Σ w_g² dt ≤ energy``."""
-    loop = closed_loop(plant, controller, w=gusts, z=plant.z[:1])
-    A, B = np.asarray(loop.A), np.asarray(loop.B)
-    C = np.zeros((len(states), A.shape[0]))
+    gusts = _gust_names(plant, gusts)
+    rows = np.zeros((len(states), plant.n_states))
     for i, s in enumerate(states):
-        C[i, plant.state_index(s)] = 1.0
-    return np.sqrt(energy) * energy_to_peak((A, B, C, np.zeros((len(states), B.shape[1]))))
+        rows[i, plant.state_index(s)] = 1.0
+    sub = plant.select(w=gusts, z=plant.z[:1])
+    K = controller_matrices(plant, controller)
+    return _exact_peaks(sub.blocks(), K, rows, np.zeros((len(states), len(plant.u))),
+                        energy)
 
 
 @dataclass(frozen=True)
 class ConstrainedLMI:
-    """Multi-objective LMI: min H∞(gust → performance) s.t. flap energy-to-peak limits.
+    """Multi-objective LMI: min H∞(gust → performance) s.t. energy-to-peak output limits.
+
+    The limits hold for every gust of energy ≤ ``gust_energy``: the flap angle and rate
+    (``delta_max``, ``rate_max``, the common case) and any other closed-loop output
+    ``e = c x + d u`` (``peak_outputs``, e.g. a hinge moment). The steps:
+
+    1. the unconstrained ``LMI()`` design; if its exact worst-case peaks meet the limits
+       it is the constrained optimum too and is returned;
+    2. otherwise min γ of the multi-objective LMI (z scaled by the unconstrained γ, state
+       coordinates re-balanced by each solution's X, Y), solved by CLARABEL with CVXOPT and
+       SCS as fallbacks;
+    3. the controller at ``γ_c = (1 + margin) γ`` (margins up to 10 %), accepted once its
+       loop is stable, within γ_c, and its exact (Gramian) peaks meet the limits;
+    4. the common Lyapunov certificate is conservative (exact peaks below the certified
+       bound): each active bound is relaxed by ``limit / exact peak`` and the design
+       repeated (``max_relax`` times; an infeasible LMI is relaxed by 2× twice), the best
+       verified controller that meets every limit exactly is kept.
 
     Parameters
     ----------
@@ -138,8 +242,15 @@ class ConstrainedLMI:
         ``[C_z x; K_c u]``).
     delta_state, rate_state : str
         Names of the actuator states (as built by :func:`~casgla.control.plant.gla_plant`).
+    peak_outputs : mapping or None
+        ``{name: (c, d, bound)}``: extra outputs ``e = c x + d u`` with ``|e(t)| ≤ bound``
+        (``c`` a row over the plant states, ``d`` over the control inputs or None, bound
+        > 0 in the unit of e). A ``d`` with ``d D̂ D21 ≠ 0`` is excluded by an equality
+        (no feedthrough from the gust).
     solver, margin, kappa : see :class:`~casgla.control.lmi.LMI` (default κ = 1e8: the
         limits push the Lyapunov variables further out than the unconstrained problem).
+    max_relax : int
+        Relaxation steps of step 4 (0 keeps the certified bounds); >= 0. Default 3.
     """
 
     delta_max: float | None
@@ -149,9 +260,11 @@ class ConstrainedLMI:
     performance: tuple[str, ...] | None = None
     delta_state: str = "delta"
     rate_state: str = "delta_dot"
+    peak_outputs: Any = None
     solver: str = "CLARABEL"
     margin: float = 2e-4
     kappa: float = 1e8
+    max_relax: int = 3
     method: str = "constrained-lmi"
     _lmi: LMI = field(init=False, repr=False, compare=False)
 
@@ -162,165 +275,272 @@ class ConstrainedLMI:
         if e is None:
             raise ValueError("gust_energy [(m/s)^2 s]: required")
         object.__setattr__(self, "gust_energy", e)
-        _limits(self.delta_max, self.rate_max, self.delta_state, self.rate_state)
-        # SCS is a fallback only if asked for: on these problems it is slow and rarely
-        # better than an inaccurate CLARABEL answer (which is verified anyway)
-        object.__setattr__(self, "_lmi", LMI(solver=self.solver, fallback=None,
+        extra = []
+        for name, spec in dict(self.peak_outputs or {}).items():
+            try:
+                c, d, bound = spec
+            except (TypeError, ValueError):
+                raise ValueError(f"peak_outputs[{name!r}]: expected (c row, d row or None, "
+                                 f"bound), got {spec!r}") from None
+            bound = _positive(bound, f"peak_outputs[{name!r}] bound", "unit of the output")
+            if bound is None:
+                raise ValueError(f"peak_outputs[{name!r}]: a bound > 0 is required")
+            extra.append((str(name), np.asarray(c, dtype=float).ravel(),
+                          None if d is None else np.asarray(d, dtype=float).ravel(), bound))
+        object.__setattr__(self, "peak_outputs", tuple(extra) or None)
+        if self.delta_max is None and self.rate_max is None and not extra:
+            raise ValueError("limits: give delta_max [rad], rate_max [rad/s] and/or "
+                             "peak_outputs")
+        if not (isinstance(self.max_relax, int) and self.max_relax >= 0):
+            raise ValueError(f"max_relax [-]: must be an integer >= 0, got {self.max_relax}")
+        object.__setattr__(self, "_lmi", LMI(solver=self.solver, fallback="CVXOPT",
                                              margin=self.margin, kappa=self.kappa))
 
+    def _specs(self, plant):
+        """[(name, c row, d row, limit)] over the plant's states and control inputs."""
+        n, nu = plant.n_states, len(plant.u)
+        out = []
+        for st, lim in ((self.delta_state, self.delta_max), (self.rate_state, self.rate_max)):
+            if lim is not None:
+                c = np.zeros(n)
+                c[plant.state_index(st)] = 1.0
+                out.append((st, c, np.zeros(nu), lim))
+        for name, c, d, bound in self.peak_outputs or ():
+            rows, drows = _rows(plant, c, d, f"peak_outputs[{name!r}] c",
+                                f"peak_outputs[{name!r}] d")
+            out.append((name, rows[0], drows[0], bound))
+        return out
+
     def design(self, plant: GeneralisedPlant) -> RawDesign:
-        """Solve the multi-objective LMI; raises SynthesisError (e.g. infeasible limits)."""
+        """Solve the multi-objective design; raises SynthesisError (e.g. infeasible limits)."""
+        with dense_threads(plant.n_states):
+            return self._design(plant)
+
+    def _design(self, plant: GeneralisedPlant) -> RawDesign:
         t0 = time.perf_counter()
         gusts = _gust_names(plant, self.gusts)
         perf = plant.z if self.performance is None else tuple(self.performance)
-        limits = _limits(self.delta_max, self.rate_max, self.delta_state, self.rate_state)
-        names = [s for s, _ in limits]
-        idx = [plant.state_index(s) for s in names]
+        specs = self._specs(plant)
+        names = [s[0] for s in specs]
+        lims = np.array([s[3] for s in specs])
+        rows = np.array([s[1] for s in specs])
+        drows = np.array([s[2] for s in specs])
         sub = plant.select(w=gusts, z=perf)
         b0 = sub.blocks()
         check_stabilisable(b0)
-        nu_ = [lim / np.sqrt(self.gust_energy) for _, lim in limits]
-        diag: dict[str, Any] = {}
-        sc0 = scale_plant(b0)
-        # The unconstrained optimum γ₀ sets the w scaling (γ̃ ≈ 1 balances the -I and -γ²I
-        # blocks of the γ²-form BRL) and, through its X, Y, the state coordinates.
+        E = self.gust_energy
+        diag: dict[str, Any] = {"gusts": gusts, "performance": perf, "limits_spec": names}
+        # 1. unconstrained optimum: the lower bound, the scale of z, and possibly the answer
         try:
-            g0, (Xa, Ya), _ = self._lmi._min_gamma(sc0, self.kappa)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                raw0 = LMI(solver=self.solver, margin=self.margin).design(sub)
         except (SynthesisError, np.linalg.LinAlgError) as exc:
-            diag["unconstrained_pass"] = f"failed: {exc}"
-            g0, Xa, Ya = 1.0, None, None
-        sw = g0 if g0 > 0 else 1.0
-        sc1 = scale_plant(b0, 1.0, sw)
-        nu_ = [v / sw for v in nu_]  # energy-to-peak gains scale with the input
-        E = np.eye(plant.n_states)[idx] * sc1.t  # rows picking δ, δ̇ in balanced states
-        diag.update({"limits_nu": nu_, "gusts": gusts, "performance": perf,
-                     "gamma_unconstrained": g0, "w_scale": sw})
-        # Coordinates: balanced by the unconstrained optimum's X, Y (contragredient
-        # transform; plain balancing if that fails), then re-balanced by the constrained
-        # solution; each solution is a candidate, the best verified one is kept.
-        coords = [(sc1, np.eye(sc1.b.A.shape[0]))]
-        if Xa is not None:
+            raw0 = None
+            diag["unconstrained"] = f"failed: {exc}"
+        if raw0 is not None:
+            K0 = (raw0.Ak, raw0.Bk, raw0.Ck, raw0.Dk)
+            p0 = _exact_peaks(b0, K0, rows, drows, E)
+            diag["unconstrained"] = {"gamma": raw0.gamma, "gamma_optimal": raw0.gamma_optimal,
+                                     "worst_peaks": p0}
+            if np.all(p0 <= lims):
+                reports = [LimitReport(s, float(lim), float(p), bool(p >= 0.98 * lim))
+                           for s, lim, p in zip(names, lims, p0, strict=True)]
+                diag.update({"limits": reports, "active_limits": [r.state for r in reports
+                                                                  if r.active],
+                             "note": "the unconstrained optimum meets every limit",
+                             "solve_time": time.perf_counter() - t0})
+                return RawDesign(*K0, float(raw0.gamma), diag,
+                                 gamma_optimal=raw0.gamma_optimal, w=gusts, z=perf)
+        g0 = raw0.gamma if raw0 is not None and raw0.gamma > 0 else 1.0
+        sc = scale_plant(b0, sz=g0)
+        nu_ = lims / np.sqrt(E)
+        # rows in the balanced, scaled coordinates (x = diag(t) x_b, u = su ũ)
+        base = [(r * sc.t / v, dr * sc.su / v) for r, dr, v in zip(rows, drows, nu_,
+                                                                 strict=True)]
+        T = np.eye(sc.b.A.shape[0])
+        cert = getattr(raw0, "certificate", None) if raw0 is not None else None
+        if cert is not None:
+            # coordinates balancing the Riccati certificate of the unconstrained problem
+            # (as the unconstrained LMI does), floored against near-singular X∞, Y∞
             try:
-                T = contragredient(Xa * sw, Ya / sw)
-                coords = [(transform_states(sc1, T), T)]
+                Xb = cert[0] * np.outer(sc.t, sc.t)
+                Yb = cert[1] / np.outer(sc.t, sc.t)
+                Xb = Xb + CERT_FLOOR * np.linalg.norm(Xb, 2) * np.eye(len(Xb))
+                Yb = Yb + CERT_FLOOR * np.linalg.norm(Yb, 2) * np.eye(len(Yb))
+                T = contragredient(Xb, Yb)
             except np.linalg.LinAlgError:
-                pass
-        cands, log = [], []
-        for sc, T in coords:
-            for refine in (False, True):
-                try:
-                    g, sol, info = self._solve(sc, list(E @ T), nu_, None)
-                except (SynthesisError, np.linalg.LinAlgError) as exc:
-                    log.append(f"min γ: {exc}")
-                    break
-                cands.append((info["status"] != cp.OPTIMAL, g, sc, T, info))
-                if refine:
-                    break
-                T2 = contragredient(sol[0], sol[1])
-                sc, T = transform_states(sc, T2), T @ T2
-        if not cands:
-            raise SynthesisError(
-                f"constrained-lmi: no solve succeeded ({log[-1]}); the limits are infeasible or "
-                f"need a flap loop so slow that the common Lyapunov certificate is too badly "
-                f"conditioned for the solver (see docs/control.md, 'Constrained design')", diag)
-        cands.sort(key=lambda c: (c[0], c[1]))
-        margin = self.margin
-        done = None
-        for _ in range(3):
-            for _, g, sc, T, info in cands:
-                g_c = (1.0 + margin) * g
-                try:
-                    _, sol, info_c = self._solve(sc, list(E @ T), nu_, g_c)
-                    Ak, Bk, Ck, Dk, cond = reconstruct(sc.b, *sol)
-                    Ak, Bk, Ck, Dk = unscale(sc, Ak, Bk, Ck, Dk)
-                except (SynthesisError, np.linalg.LinAlgError) as exc:
-                    log.append(f"γ {g * sc.gamma_factor:.6g}, margin {margin:g}: {exc}")
+                T = np.eye(sc.b.A.shape[0])
+        best, log, history = None, [], []
+        relax = np.ones(len(specs))
+        good = None        # largest relaxation known to give a controller within the limits
+        over = None        # smallest relaxation known to be infeasible or over the limits
+        for it in range(self.max_relax + 3):
+            res = self._attempt(sc, T, base, relax, b0, rows, drows, lims, log)
+            history.append({"relax": relax.tolist(), **{k: v for k, v in res.items()
+                                                        if k in ("status", "gamma",
+                                                                 "gamma_lmi", "peaks")}})
+            st = res["status"]
+            if st == "ok":
+                T = res["T"]
+                p = res["peaks"]
+                if np.all(p <= lims * (1.0 + 1e-3)):
+                    if best is None or res["gamma"] < best["gamma"]:
+                        best = dict(res, relax=relax.copy())
+                    good = relax.copy()
+                    if it >= self.max_relax:
+                        break
+                    # relax the bounds the certificate holds tightly but the exact peak
+                    # does not reach (the common Lyapunov matrix is conservative)
+                    active = np.asarray(res["bound_use"]) >= 0.98
+                    gain = np.where(active, lims / np.maximum(p, 1e-300), 1.0)
+                    nxt = relax * np.maximum(gain, 1.0)
+                    if over is not None:
+                        nxt = np.minimum(nxt, np.sqrt(good * over))
+                    if np.all(nxt <= relax * 1.01):
+                        break
+                    relax = nxt
                     continue
-                ok, why, peaks, g_a = self._check(plant, sub, b0, (Ak, Bk, Ck, Dk), names,
-                                                  gusts, g_c * sc.gamma_factor)
-                if ok:
-                    done = (g, g_c, sc, info, info_c, cond, peaks, g_a)
+            # infeasible, numerically failed or over the limits
+            over = relax.copy()
+            # infeasible, or over the limits: between the last good relaxation and this one
+            if good is not None:
+                relax = np.sqrt(good * over)
+                if np.all(relax <= good * 1.01):
                     break
-                log.append(f"γ {g * sc.gamma_factor:.6g}, margin {margin:g}: {why}")
-            if done:
+            elif st == "ok":
+                relax = relax * np.minimum(0.99 * lims / np.maximum(res["peaks"], 1e-300), 1.0)
+            elif it < 2:
+                relax = relax * 2.0  # the certificate is conservative: a looser one may do
+            else:
                 break
-            margin = min(10.0 * margin, 0.05)
-        if done is None:
-            diag["log"] = log
-            raise SynthesisError(f"constrained-lmi: no verified controller (limits too tight "
-                                 f"or numerically infeasible): {log[-3:]}", diag)
-        g, g_c, sc, info, info_c, cond, peaks, g_a = done
-        duals = info.get("duals", [0.0] * len(limits))
-        use = info.get("bound_use", [0.0] * len(limits))
-        reports = [LimitReport(s, lim, float(pk), bool(pk >= 0.98 * lim or u >= 0.98))
-                   for (s, lim), pk, u in zip(limits, peaks, use, strict=True)]
-        diag.update({"limit_duals": duals, "limits": reports,
-                     "active_limits": [r.state for r in reports if r.active],
-                     "cond_I_minus_XY": cond, "margin_used": margin, "min_gamma": info,
-                     "reconstruction": info_c, "log": log,
+        diag.update({"relaxation": history, "log": log})
+        if best is None:
+            raise SynthesisError(
+                "constrained-lmi: no verified controller meets the limits "
+                f"{dict(zip(names, lims.tolist(), strict=True))} (the limits are infeasible, "
+                f"or too tight for the common Lyapunov certificate; see docs/control.md, "
+                f"'Constrained design'): {log[-3:]}", diag)
+        p = best["peaks"]
+        reports = [LimitReport(s, float(lim), float(pk), bool(pk >= 0.98 * lim or u >= 0.98))
+                   for s, lim, pk, u in zip(names, lims, p, best["bound_use"], strict=True)]
+        diag.update({"limits": reports, "active_limits": [r.state for r in reports
+                                                          if r.active],
+                     "bound_relaxation": best["relax"].tolist(),
+                     "cond_I_minus_XY": best["cond"], "margin_used": best["margin"],
+                     "min_gamma": best["info"], "reconstruction": best["info_c"],
+                     "gamma_certified": best["gamma_certified"],
                      "solve_time": time.perf_counter() - t0})
-        # the certificate bounds the norm at γ_c; the controller's own norm (verified again
-        # by synthesise) is reported, and it bounds the constrained optimum from above too
-        diag["gamma_certified"] = float(g_c * sc.gamma_factor)
-        return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag,
-                         gamma_optimal=float(min(g * sc.gamma_factor, g_a)), w=gusts, z=perf)
+        # the controller's own norm (verified again by synthesise) is reported; the LMI
+        # optimum of the relaxed program bounds nothing for the original limits, so the
+        # optimum estimate is the best verified norm (≥ the unconstrained optimum)
+        g_opt = best["gamma"]
+        if raw0 is not None:
+            g_opt = max(min(best["gamma_lmi"], best["gamma"]), raw0.gamma_optimal) \
+                if np.all(best["relax"] == 1.0) else best["gamma"]
+        return RawDesign(*best["K"], float(best["gamma"]), diag, gamma_optimal=float(g_opt),
+                         w=gusts, z=perf)
 
-    def _check(self, plant, sub, b0, K, names, gusts, gamma):
-        """Stable, H∞ within γ (1 + 1e-4) and exact worst peaks within the limits?"""
-        Ak, Bk, Ck, Dk = K
-        if not loop_stable(b0, Ak, Bk, Ck, Dk):
-            return False, "loop not stable", None, np.inf
-        Ks = ct.ss(Ak, Bk, Ck, Dk, inputs=list(plant.y), outputs=list(plant.u))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            g = hinf_norm(closed_loop(sub, Ks), rtol=1e-7).value
-        if g > gamma * (1.0 + 1e-4):
-            return False, f"norm {g:.8g} > γ_c {gamma:.8g}", None, g
-        peaks = worst_peaks(plant, Ks, names, gusts, self.gust_energy)
-        lims = [self.delta_max if s == self.delta_state else self.rate_max for s in names]
-        bad = [(s, float(p), lim) for s, p, lim in zip(names, peaks, lims, strict=True)
-               if p > lim * (1.0 + 1e-3)]
-        if bad:
-            return False, f"worst-case peaks above limits {bad}", None, g
-        return True, "", peaks, g
+    def _attempt(self, sc, T, base, relax, b0, rows, drows, lims, log):
+        """One design with the LMI bounds ``ν_i relax_i``: min γ in the coordinates ``T``
+        and in those balancing its solution (the better kept), then the reconstruction."""
+        def rows_in(TT):
+            return [(c @ TT / r, d / r) for (c, d), r in zip(base, relax, strict=True)]
 
-    def _solve(self, sc, c_rows, nu_, g_fixed):
-        """min γ (g_fixed None) or max interior margin at γ = g_fixed, with the limits.
+        passes = []
+        TT = T
+        for k in range(2):
+            scT = transform_states(sc, TT)
+            try:
+                g, X, Y, info = self._min_gamma(scT, rows_in(TT))
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                log.append(f"min γ pass {k + 1} (relax {np.round(relax, 4).tolist()}): {exc}")
+                if k == 0 and "infeasible" in str(exc):
+                    return {"status": "infeasible"}
+                break
+            passes.append((bool(info.get("inaccurate")), g, scT, TT, info, X, Y))
+            try:
+                TT = TT @ contragredient(X, Y)
+            except np.linalg.LinAlgError:
+                break
+        if not passes:
+            return {"status": "failed"}
+        passes.sort(key=lambda p: (p[0], p[1]))
+        factor = sc.gamma_factor
+        for margin in (self.margin, 2e-3, 1e-2, 3e-2, 0.1):
+            for _, g, scT, TT, info, X, Y in passes:
+                g_c = (1.0 + margin) * g
+                # reconstruct in the coordinates balancing this solution
+                try:
+                    T2 = contragredient(X, Y)
+                    scX, TX = transform_states(scT, T2), TT @ T2
+                except np.linalg.LinAlgError:
+                    scX, TX = scT, TT
+                try:
+                    vals, info_c = self._interior(scX, rows_in(TX), g_c)
+                    Ak, Bk, Ck, Dk, cond = reconstruct(scX.b, *vals)
+                    K = unscale(scX, Ak, Bk, Ck, Dk)
+                except (SynthesisError, np.linalg.LinAlgError) as exc:
+                    log.append(f"γ {g * factor:.6g}, margin {margin:g}: {exc}")
+                    continue
+                ok, why, g_a = _self_check(b0, *K, g_c * factor)
+                if not ok:
+                    log.append(f"γ {g * factor:.6g}, margin {margin:g}: {why}")
+                    continue
+                peaks = _exact_peaks(b0, K, rows, drows, self.gust_energy)
+                return {"status": "ok", "gamma": float(g_a), "gamma_lmi": float(g * factor),
+                        "gamma_certified": float(g_c * factor), "K": K, "peaks": peaks,
+                        "bound_use": info["bound_use"], "T": TX, "cond": cond,
+                        "margin": margin, "info": info, "info_c": info_c}
+        return {"status": "failed"}
 
-        The BRL is used in its γ² form ``[[𝒜+𝒜ᵀ, ℬ, 𝒞ᵀ], [ℬᵀ, -I, 𝒟ᵀ], [𝒞, 𝒟, -γ²I]]``:
-        its leading principal block ``[[𝒜+𝒜ᵀ, ℬ], [ℬᵀ, -I]] < 0`` is the energy-to-peak
-        Lyapunov inequality for the same (gust) input, so only the output bounds
-        ``cᵀ Y c ≤ ν²`` are added.
-        """
-        b = sc.b
-        n, nu, ny = b.A.shape[0], b.B2.shape[1], b.C2.shape[0]
-        X, Y, Ah, Bh, Ch, Dh = lmi_variables(n, nu, ny)
-        mu = cp.Variable(nonneg=True) if g_fixed is None else g_fixed ** 2
-        t = cp.Variable() if g_fixed is not None else 0.0
-        eps = self._lmi.eps
-        M = brl_lmi(b, X, Y, Ah, Bh, Ch, Dh, mu, squared=True)
-        cons = [M << -eps * np.eye(M.shape[0]), coupling(X, Y, t) >> eps * np.eye(2 * n),
-                X << self.kappa * np.eye(n), Y << self.kappa * np.eye(n)]
-        # energy-to-peak output bounds cᵀ Y c ≤ ν², written (c/ν)ᵀ Y (c/ν) ≤ 1: given
-        # [[Y, I], [I, X]] > 0 this is the Schur complement of [[Y, I, Yc], [I, X, c],
-        # [cᵀY, cᵀ, ν²]] ≥ 0, and it is linear in Y
-        peak_cons = [(c / v) @ Y @ (c / v) <= 1.0 for c, v in zip(c_rows, nu_, strict=True)]
-        cons += peak_cons
-        obj = cp.Minimize(mu) if g_fixed is None else cp.Maximize(t)
-        prob = cp.Problem(obj, cons)
-        attempts, _ = self._lmi._attempts(final=g_fixed is not None)
-        what = "constrained-lmi (min γ)" if g_fixed is None else "constrained-lmi (interior)"
-        info = solve(prob, attempts, g_fixed is not None, what)
-        info["duals"] = [float(np.abs(pc.dual_value)) if pc.dual_value is not None
-                         else 0.0 for pc in peak_cons]
-        info["bound_use"] = [float((c / v) @ Y.value @ (c / v))
-                             for c, v in zip(c_rows, nu_, strict=True)]
-        gv = float(np.sqrt(mu.value)) if g_fixed is None else float(g_fixed)
-        vals = tuple(np.asarray(v.value, dtype=float) for v in (X, Y, Ah, Bh, Ch, Dh))
-        X_, Y_ = 0.5 * (vals[0] + vals[0].T), 0.5 * (vals[1] + vals[1].T)
-        if g_fixed is not None:
-            info["t"] = float(t.value)
-        return gv, (X_, Y_) + vals[2:], info
+    def _min_gamma(self, sc, rws):
+        prog, c, v = multiobjective_program(sc.b, rws, mu=None, bound=self.kappa,
+                                            eps=self._lmi.eps)
+        x, info = self._lmi._run(prog, c, "constrained-lmi (min γ)")
+        mu = float(x[v[6].offset])
+        if not (np.isfinite(mu) and mu > 0):
+            raise SynthesisError(f"constrained-lmi (min γ): γ² = {mu} is not a bound", info)
+        X, Y = v[0].value(x), v[1].value(x)
+        X, Y = 0.5 * (X + X.T), 0.5 * (Y + Y.T)
+        info["gamma_scaled"] = float(np.sqrt(mu))
+        info["bound_use"] = [float(cc @ Y @ cc) if not np.any(dd) else float("nan")
+                             for cc, dd in rws]
+        if any(np.isnan(info["bound_use"])):
+            # an output with d ≠ 0: its use is recomputed from the full 𝒞_i below
+            Ch = v[4].value(x)
+            Dh = v[5].value(x)
+            use = []
+            for cc, dd in rws:
+                Ci = np.concatenate([cc @ Y + dd @ Ch, cc + dd @ Dh @ sc.b.C2])
+                M = np.block([[Y, np.eye(len(cc))], [np.eye(len(cc)), X]])
+                use.append(float(Ci @ np.linalg.solve(M, Ci)))
+            info["bound_use"] = use
+        return float(np.sqrt(mu)), X, Y, info
+
+    def _interior(self, sc, rws, g_c):
+        bound = self.kappa
+        prog, c, v = multiobjective_program(sc.b, rws, mu=g_c * g_c, bound=bound,
+                                            eps=self._lmi.eps)
+        x, info = self._lmi._run(prog, c, "constrained-lmi (reconstruction)", final=True)
+        info["t"] = float(x[v[6].offset])
+        if not info["t"] > 0 and info["solver"] == "CLARABEL":
+            # as in LMI: CLARABEL can stop at a wrong point of this program (t < 0 where
+            # CVXOPT finds t > 0)
+            try:
+                x2, info2 = self._lmi._run(prog, c, "constrained-lmi (reconstruction)",
+                                           final=True, solver="CVXOPT")
+            except SynthesisError:
+                pass
+            else:
+                info2["t"] = float(x2[v[6].offset])
+                if info2["t"] > info["t"]:
+                    x, info = x2, info2
+        if not info["t"] > 0:
+            raise SynthesisError(f"constrained-lmi (reconstruction): no interior point "
+                                 f"(t = {info['t']:.3e})", info)
+        X, Y = v[0].value(x), v[1].value(x)
+        return (0.5 * (X + X.T), 0.5 * (Y + Y.T)) + tuple(w.value(x) for w in v[2:6]), info
 
 
 @dataclass(frozen=True)

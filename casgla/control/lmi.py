@@ -51,6 +51,7 @@ from casgla.control.scaling import balance_states, check_stabilisable, loop_stab
 from casgla.control.types import RawDesign, SynthesisError
 
 _SOLVERS = ("CLARABEL", "CVXOPT", "SCS")
+CERT_FLOOR = 1e-3
 
 
 @dataclass(frozen=True)
@@ -328,10 +329,11 @@ class LMI:
             return self._design_elimination(plant)
 
     # -- elimination (default) --------------------------------------------------------
-    def _run(self, prog, c, what: str, *, final: bool = False) -> tuple[np.ndarray, dict]:
+    def _run(self, prog, c, what: str, *, final: bool = False, solver: str | None = None
+             ) -> tuple[np.ndarray, dict]:
         """Solve a direct program with the solver, then the fallback; raise on failure."""
-        order = [self.solver] + ([self.fallback] if self.fallback not in (None, self.solver)
-                                 else [])
+        first = self.solver if solver is None else solver
+        order = [first] + ([self.fallback] if self.fallback not in (None, first) else [])
         if "SCS" not in order and self.fallback is not None:
             order.append("SCS")  # first order: the last resort, with a small budget
         tried, kept = [], None
@@ -375,10 +377,51 @@ class LMI:
             return x, info
         raise SynthesisError(f"{what}: no solver succeeded: {tried}", {"tried": tried})
 
-    def _elim_min(self, sc: Scaled):
+    def _first_pass(self, sc: Scaled, cert, diag):
+        """min γ in the coordinates balancing the Riccati certificate, else the balanced
+        ones, else (a failed CLARABEL solve) with CVXOPT; returns the pass's coordinates.
+
+        The eliminated variables at the optimum are ``R ∝ X∞⁻¹``, ``S ∝ Y∞⁻¹``: the
+        coordinates with ``TᵀX∞T = T⁻¹Y∞T⁻ᵀ`` diagonal balance them before the first
+        solve, which is what the later passes otherwise do from a previous certificate.
+        """
+        tries = []
+        if cert is not None:
+            try:
+                X, Y = cert
+                Xb = X * np.outer(sc.t, sc.t)          # x = diag(t) x_b
+                Yb = Y / np.outer(sc.t, sc.t)
+                # floor the spectra: a (nearly) singular X∞ or Y∞ (modes that z does not
+                # see or w does not excite) would give arbitrarily stretched coordinates
+                Xb = Xb + CERT_FLOOR * np.linalg.norm(Xb, 2) * np.eye(len(Xb))
+                Yb = Yb + CERT_FLOOR * np.linalg.norm(Yb, 2) * np.eye(len(Yb))
+                if np.all(np.isfinite(Xb)) and np.all(np.isfinite(Yb)):
+                    tries.append(("riccati", transform_states(sc, contragredient(Xb, Yb))))
+            except np.linalg.LinAlgError:
+                pass
+        tries.append(("balanced", sc))
+        errors = []
+        for solver in (None, "CVXOPT"):
+            for label, s in tries:
+                try:
+                    g, R, S, info = self._elim_min(s, solver=solver)
+                except SynthesisError as exc:
+                    if "infeasible" in str(exc):
+                        raise
+                    errors.append(f"{label} ({solver or self.solver}): {exc}")
+                    continue
+                info["coordinates"] = label
+                if errors:
+                    info["failed_first"] = errors
+                return s, g, R, S, info
+            if self.solver == "CVXOPT" or self.fallback == "CVXOPT":
+                break
+        raise SynthesisError(f"lmi (min γ): {'; '.join(errors)[-400:]}", {"tried": errors})
+
+    def _elim_min(self, sc: Scaled, solver: str | None = None):
         prog, c, R, S, g = elimination_program(sc.b, gamma=None, kappa=self.kappa,
                                                eps=self.eps, interior=False)
-        x, info = self._run(prog, c, "lmi (min γ)")
+        x, info = self._run(prog, c, "lmi (min γ)", solver=solver)
         gs = float(x[g.offset])
         info["gamma_scaled"] = gs
         Rv, Sv = R.value(x), S.value(x)
@@ -391,6 +434,19 @@ class LMI:
         prog, c, v = sgc_interior_program(sc.b, g_c, bound, self.eps)
         x, info = self._run(prog, c, "lmi (reconstruction)", final=True)
         info["t"] = float(x[v[6].offset])
+        if not info["t"] > 0 and info["solver"] == "CLARABEL":
+            # CLARABEL can stop at a wrong point of this program when the certificate
+            # spans many decades (it reports Solved with t < 0 where CVXOPT finds t > 0)
+            try:
+                x2, info2 = self._run(prog, c, "lmi (reconstruction)", final=True,
+                                      solver="CVXOPT")
+            except SynthesisError:
+                pass
+            else:
+                info2["t"] = float(x2[v[6].offset])
+                info2["clarabel_t"] = info["t"]
+                if info2["t"] > info["t"]:
+                    x, info = x2, info2
         if not info["t"] > 0:
             raise SynthesisError(f"lmi (reconstruction): no interior point at γ_c "
                                  f"(t = {info['t']:.3e})", info)
@@ -405,33 +461,21 @@ class LMI:
         self._deadline[0] = None if self.time_limit is None else t0 + self.time_limit
         diag: dict[str, Any] = {"formulation": "elimination"}
         ric = _riccati_cross_check(plant, b0) if self.cross_check else None
+        cert = None
         if ric is not None:
+            cert = ric.pop("certificate", None)
             diag["cross_check"] = dict(ric)
         # z scaled by the Riccati estimate so that the scaled optimum is O(1)
         sz = ric["gamma_verified"] if ric is not None and ric.get("gamma_verified", 0) > 0 \
             and np.isfinite(ric["gamma_verified"]) else 1.0
-        sc1 = scale_plant(b0, sz=sz)
+        sc1 = sc_bal = scale_plant(b0, sz=sz)
         factor = sc1.gamma_factor
         try:
-            g1, R1, S1, info1 = self._elim_min(sc1)
+            sc1, g1, R1, S1, info1 = self._first_pass(sc1, cert, diag)
         except SynthesisError as exc:
             # the direct program failed numerically: the change-of-variables formulation
             # (cvxpy) is the fallback, with the same cross-check
-            alt = self._design_sgc(plant)
-            d2 = dict(alt.diagnostics)
-            d2.update({"formulation": "sgc (fallback)", "elimination": f"failed: {exc}",
-                       "cross_check": dict(ric) if ric is not None else None})
-            ref = ric.get("gamma_verified") if ric is not None else None
-            d2["optimal"] = bool(ref is None or not np.isfinite(ref) or
-                                 alt.gamma_optimal <= ref * (1 + 1e-3))
-            if not d2["optimal"]:
-                d2["optimality_note"] = (f"lmi: the LMI optimum {alt.gamma_optimal:.6g} is "
-                                         f"{alt.gamma_optimal / ref - 1:.2%} above the Riccati "
-                                         f"route's verified {ref:.6g}")
-                warnings.warn(d2["optimality_note"], UserWarning, stacklevel=3)
-            d2["solve_time"] = time.perf_counter() - t0
-            return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2,
-                             gamma_optimal=alt.gamma_optimal)
+            return self._sgc_fallback(plant, ric, f"failed: {exc}", t0)
         diag["pass1"] = info1
         passes = [(bool(info1.get("inaccurate")), g1, 1, sc1, R1, S1)]
         ref = ric.get("gamma_verified") if ric is not None else None
@@ -468,28 +512,62 @@ class LMI:
             # in the scaled units 1 is the cross-check's verified γ (or the plant's own
             # scale): aim at that, then at 2x and 10x it
             margins += [max(k / max(g_s, 1e-300) - 1.0, margin) for k in (1.0, 2.0, 10.0)]
-        for margin in margins:
-            g_c = (1.0 + margin) * g_s
-            for _, _, k, sc, Rs, Ss in passes:
-                bound = 10.0 * max(np.linalg.norm(Rs, 2), np.linalg.norm(Ss, 2), 1.0)
-                try:
-                    vars_, info_c = self._elim_controller(sc, g_c, bound)
-                    Ak, Bk, Ck, Dk, cond = reconstruct(sc.b, *vars_)
-                    Ak, Bk, Ck, Dk = unscale(sc, Ak, Bk, Ck, Dk)
-                except (SynthesisError, np.linalg.LinAlgError) as exc:
-                    log.append(f"pass {k}, margin {margin:g}: {exc}")
-                    continue
-                ok, why, g_a = _self_check(b0, Ak, Bk, Ck, Dk, g_c * factor)
-                if ok:
-                    done = (k, info_c, cond, g_a)
-                    break
-                log.append(f"pass {k}, margin {margin:g}: t = {info_c['t']:.3e}, {why}")
-            if done:
-                break
+        def attempt(cands, g_s):
+            for margin in margins:
+                g_c = (1.0 + margin) * g_s
+                for _, _, k, sc, Rs, Ss in cands:
+                    try:
+                        # coordinates balancing this pass's own certificate (TᵀST =
+                        # T⁻¹RT⁻ᵀ): X and Y of the reconstruction are then of one scale,
+                        # which the interior-point solver needs to get t right
+                        Tb = contragredient(Ss, Rs)
+                        sc = transform_states(sc, Tb)
+                        Ti = np.linalg.inv(Tb)
+                        Rs, Ss = Ti @ Rs @ Ti.T, Tb.T @ Ss @ Tb
+                    except np.linalg.LinAlgError:
+                        pass
+                    bound = 10.0 * max(np.linalg.norm(Rs, 2), np.linalg.norm(Ss, 2), 1.0)
+                    try:
+                        vars_, info_c = self._elim_controller(sc, g_c, bound)
+                        Ak, Bk, Ck, Dk, cond = reconstruct(sc.b, *vars_)
+                        K = unscale(sc, Ak, Bk, Ck, Dk)
+                    except (SynthesisError, np.linalg.LinAlgError) as exc:
+                        log.append(f"pass {k}, margin {margin:g}: {exc}")
+                        continue
+                    ok, why, g_a = _self_check(b0, *K, g_c * factor)
+                    if ok:
+                        return k, info_c, cond, g_a, K, margin, g_c
+                    log.append(f"pass {k}, margin {margin:g}: t = {info_c['t']:.3e}, {why}")
+            return None
+
+        done = attempt(passes, g_s)
+        if done is None and diag["pass1"].get("coordinates") == "riccati":
+            # the certificate's coordinates can mislead the solver (an optimum below the
+            # true one, no interior point above it): one more pass in plain coordinates
+            try:
+                gb, Rb, Sb, infob = self._elim_min(sc_bal)
+                diag["pass_balanced"] = infob
+                bal = [(bool(infob.get("inaccurate")), gb, "balanced", sc_bal, Rb, Sb)]
+                done = attempt(bal, gb)
+                if done is not None:
+                    passes, g_s = bal, gb
+                    g_opt = gb * factor
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                diag["pass_balanced"] = f"failed: {exc}"
         if done is None:
             diag["reconstruction_log"] = log
-            raise SynthesisError(f"lmi: controller reconstruction failed: {log[-3:]}", diag)
-        k, info_c, cond, g_a = done
+            try:
+                return self._sgc_fallback(plant, ric, {"reconstruction_log": log[-6:]}, t0)
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                log.append(f"sgc fallback: {exc}")
+            note = ""
+            if ric is not None and ric.get("infimum_zero"):
+                diag["infimum_zero"] = True
+                note = (f" — {ric.get('infimum_note')}; the Riccati route's controller "
+                        f"(verified γ = {ric.get('gamma_verified'):.4g}) is the usable design")
+            raise SynthesisError(f"lmi: controller reconstruction failed{note}: {log[-3:]}",
+                                 diag)
+        k, info_c, cond, g_a, (Ak, Bk, Ck, Dk), margin, g_c = done
         diag.update({"reconstruction": info_c, "reconstruction_log": log,
                      "reconstruction_pass": k, "cond_I_minus_XY": cond, "margin_used": margin,
                      "gamma_certified": g_c * factor, "gamma_lmi_optimum": g_opt})
@@ -504,6 +582,14 @@ class LMI:
             diag["optimality_note"] = msg
         if passes[0][0]:
             diag["optimal"] = False
+        if ref is not None and np.isfinite(ref) and g_a > ref * (1.0 + 1e-3):
+            # the optimum may be confirmed while the controller built near it is not
+            # (reconstruction at a larger margin): say so
+            diag["optimal"] = False
+            diag["optimality_note"] = (
+                f"lmi: the controller's verified norm {g_a:.6g} is {g_a / ref - 1:.2%} above "
+                f"the Riccati route's verified {ref:.6g} (LMI optimum {gamma_opt:.6g}, "
+                f"reconstructed at margin {margin:g}): not optimal to 0.1 %")
         if ric is not None and ric.get("infimum_zero"):
             diag["infimum_zero"] = True
             diag["infimum_note"] = ric.get("infimum_note")
@@ -519,13 +605,16 @@ class LMI:
             else:
                 diag["sgc_fallback"] = {"gamma_optimal": alt.gamma_optimal,
                                         "gamma": alt.gamma}
-                if alt.gamma_optimal < gamma_opt:
+                if alt.gamma < g_a:
                     d2 = dict(alt.diagnostics)
                     d2.update({"formulation": "sgc (fallback)", "cross_check": dict(ric),
                                "elimination": {k: diag.get(k) for k in ("pass1", "pass2")},
-                               "optimal": bool(alt.gamma_optimal <= ref * (1 + 1e-3))})
+                               "optimal": bool(alt.gamma <= ref * (1 + 1e-3))})
                     if not d2["optimal"]:
-                        d2["optimality_note"] = diag.get("optimality_note")
+                        d2["optimality_note"] = (
+                            f"lmi (sgc fallback): the controller's verified norm "
+                            f"{alt.gamma:.6g} is {alt.gamma / ref - 1:.2%} above the Riccati "
+                            f"route's verified {ref:.6g}: not optimal to 0.1 %")
                     d2["solve_time"] = time.perf_counter() - t0
                     if not d2["optimal"]:
                         warnings.warn(d2["optimality_note"], UserWarning, stacklevel=3)
@@ -535,7 +624,31 @@ class LMI:
         if not diag["optimal"]:
             warnings.warn(diag.get("optimality_note") or "lmi: inaccurate solve, the optimum "
                           "is not confirmed", UserWarning, stacklevel=3)
-        return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag, gamma_optimal=float(gamma_opt))
+        return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag, gamma_optimal=float(gamma_opt),
+                         certificate=cert)
+
+    def _sgc_fallback(self, plant, ric, why, t0) -> RawDesign:
+        """The change-of-variables design when the elimination route failed (``why``)."""
+        alt = self._design_sgc(plant)
+        d2 = dict(alt.diagnostics)
+        d2.update({"formulation": "sgc (fallback)", "elimination": why,
+                   "cross_check": dict(ric) if ric is not None else None})
+        ref = ric.get("gamma_verified") if ric is not None else None
+        if ric is not None and ric.get("infimum_zero"):
+            d2.update({"infimum_zero": True, "infimum_note": ric.get("infimum_note"),
+                       "optimal": True})
+            d2["solve_time"] = time.perf_counter() - t0
+            return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2, gamma_optimal=0.0)
+        d2["optimal"] = bool(ref is None or not np.isfinite(ref) or
+                             alt.gamma_optimal <= ref * (1 + 1e-3))
+        if not d2["optimal"]:
+            d2["optimality_note"] = (f"lmi: the LMI optimum {alt.gamma_optimal:.6g} is "
+                                     f"{alt.gamma_optimal / ref - 1:.2%} above the Riccati "
+                                     f"route's verified {ref:.6g}")
+            warnings.warn(d2["optimality_note"], UserWarning, stacklevel=4)
+        d2["solve_time"] = time.perf_counter() - t0
+        return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2,
+                         gamma_optimal=alt.gamma_optimal)
 
     # -- change of variables of Scherer, Gahinet & Chilali (cvxpy), kept for comparison --
     def _design_sgc(self, plant: GeneralisedPlant) -> RawDesign:
@@ -661,6 +774,7 @@ def _riccati_cross_check(plant: GeneralisedPlant, b: PlantBlocks) -> dict[str, A
             warnings.simplefilter("ignore", UserWarning)
             g = float(hinf_norm(lft_matrices(b, *K), rtol=1e-7).value)
     out = {"method": "riccati", "gamma_verified": g, "time": time.perf_counter() - t0,
+           "certificate": raw.certificate,
            "continuation": "continuation" in raw.diagnostics,
            "infimum_zero": bool(raw.diagnostics.get("infimum_zero", False))}
     if raw.diagnostics.get("infimum_note"):

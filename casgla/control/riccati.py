@@ -220,6 +220,7 @@ class _Solved:
     gamma_c: float
     gamma_upper: float
     diagnostics: dict[str, Any]
+    certificate: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -306,14 +307,15 @@ class Riccati:
         if not (need12 or need21 or a3 or a4):
             s = self._solve(b0, state_feedback)
             s.diagnostics["solve_time"] = time.perf_counter() - t0
-            return RawDesign(*s.K, s.gamma_c, s.diagnostics, gamma_optimal=s.gamma_upper)
+            return RawDesign(*s.K, s.gamma_c, s.diagnostics, gamma_optimal=s.gamma_upper,
+                             certificate=s.certificate)
         return self._continuation(b0, state_feedback, (r12, r21), t0)
 
     # -- singular problems: ε-continuation, verified on the given plant ---------------
     def _continuation(self, b0: PlantBlocks, state_feedback: bool, ranks, t0) -> RawDesign:
         nu, ny = b0.D12.shape[1], b0.D21.shape[0]
-        Ab, Bb, Cb, _ = balance_states(b0.A, np.hstack([b0.B1, b0.B2]),
-                                       np.vstack([b0.C1, b0.C2]))
+        Ab, Bb, Cb, tb = balance_states(b0.A, np.hstack([b0.B1, b0.B2]),
+                                        np.vstack([b0.C1, b0.C2]))
         nw, nz = b0.B1.shape[1], b0.C1.shape[0]
         bb = PlantBlocks(Ab, Bb[:, :nw], Bb[:, nw:], Cb[:nz], Cb[nz:], b0.D11, b0.D12,
                          b0.D21, b0.D22)
@@ -370,7 +372,9 @@ class Riccati:
                 f"(to ε = {steps[-1]['eps']:.0e}): the infimum of the given problem is 0 "
                 "(not attained, higher gain does better); the reported γ is that of the "
                 "controller returned")
-        return RawDesign(*s.K, float(g), diag, gamma_optimal=0.0 if vanishing else float(g))
+        cert = None if s.certificate is None else _to_given(s.certificate, tb)
+        return RawDesign(*s.K, float(g), diag, gamma_optimal=0.0 if vanishing else float(g),
+                         certificate=cert)
 
     def _fixed_regularisation(self, plant, b0, state_feedback, need12, need21, r12, r21):
         t0 = time.perf_counter()
@@ -453,7 +457,8 @@ class Riccati:
             "cond_Z": condz, "backoff_steps": backoff,
             "state_feedback": bool(state_feedback), "balancing": t.tolist(),
             "regularise": None, "regularisation": []}
-        return _Solved((Ak, Bk, Ck, Dk), float(g_c), float(hi), diag)
+        cert = None if state_feedback or data[1] is None else _to_given(data[:2], t)
+        return _Solved((Ak, Bk, Ck, Dk), float(g_c), float(hi), diag, cert)
 
     def _bracket(self, probe, lb, start=None):
         """Find lo < hi with hi feasible and lo infeasible (or lo = the Parrott bound).
@@ -494,6 +499,12 @@ class Riccati:
             if ok:
                 return lo, g, data, last
             last = why
+
+
+def _to_given(XY, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """X∞, Y∞ of balanced coordinates ``x = diag(t) x_b`` in the coordinates x."""
+    X, Y = XY
+    return X / np.outer(t, t), Y * np.outer(t, t)
 
 
 def _regularise(b: PlantBlocks, eps: float, d12: bool, d21: bool, a3: bool, a4: bool

@@ -74,6 +74,10 @@ class RawDesign:
     plant : GeneralisedPlant or None
         Plant on which ``gamma`` is claimed, when it differs from the one passed to
         ``synthesise`` (e.g. a weighted plant); the controller is then verified on it.
+    certificate : tuple of numpy.ndarray or None
+        The Riccati route's ``(X∞, Y∞)`` in the plant's state coordinates (of the
+        regularised plant after an ε-continuation), used by the LMI to choose coordinates;
+        not part of the verified result.
     """
 
     Ak: np.ndarray
@@ -86,6 +90,7 @@ class RawDesign:
     w: tuple[str, ...] | None = None
     z: tuple[str, ...] | None = None
     plant: Any = None
+    certificate: Any = None
 
 
 class Strategy(Protocol):
