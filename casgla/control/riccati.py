@@ -103,7 +103,22 @@ def _normalise(b: PlantBlocks) -> _Normalised:
 
 # --- one Riccati equation ----------------------------------------------------------------
 def _care(a, b, q, r, s, what: str) -> tuple[np.ndarray | None, str]:
-    """Stabilising solution of aᵀX + Xa - (Xb + s) r⁻¹ (bᵀX + sᵀ) + q = 0, or a reason."""
+    """Stabilising solution of aᵀX + Xa - (Xb + s) r⁻¹ (bᵀX + sᵀ) + q = 0, or a reason.
+
+    First from the ordered real Schur form of the 2n × 2n Hamiltonian (one small dense
+    factorisation; a Hamiltonian with eigenvalues on the imaginary axis has no stabilising
+    solution); if that solution fails the checks below, again by
+    ``scipy.linalg.solve_continuous_are`` (QZ on the extended pencil, which does not
+    invert ``r``). Accepted only with a small residual, stabilising and X ≥ 0.
+    """
+    n = a.shape[0]
+    X, why = _care_schur(a, b, q, r, s, n)
+    if X is not None:
+        ok, why2 = _care_checks(a, b, q, r, s, X)
+        if ok:
+            return X, ""
+    elif why.startswith("imaginary"):
+        return None, f"{what}: no stabilising solution ({why})"
     try:
         X = sla.solve_continuous_are(a, b, q, r, s=s)
     except (np.linalg.LinAlgError, ValueError) as exc:
@@ -111,19 +126,55 @@ def _care(a, b, q, r, s, what: str) -> tuple[np.ndarray | None, str]:
     if not np.all(np.isfinite(X)):
         return None, f"{what}: solution not finite"
     X = 0.5 * (X + X.T)
+    ok, why = _care_checks(a, b, q, r, s, X)
+    return (X, "") if ok else (None, f"{what}: {why}")
+
+
+def _care_schur(a, b, q, r, s, n: int) -> tuple[np.ndarray | None, str]:
+    """X = U₂ U₁⁻¹ from the stable invariant subspace of the Hamiltonian."""
+    try:
+        Ri = np.linalg.solve(r, np.hstack([b.T, s.T]))
+    except np.linalg.LinAlgError:
+        return None, "r singular"
+    RiB, RiS = Ri[:, :n], Ri[:, n:]
+    Ab = a - b @ RiS
+    H = np.block([[Ab, -(b @ RiB)], [-(q - s @ RiS), -Ab.T]])
+    if not np.all(np.isfinite(H)):
+        return None, "Hamiltonian not finite"
+    try:
+        _, Z, sdim = sla.schur(H, output="real", sort="lhp", check_finite=False)
+    except (np.linalg.LinAlgError, ValueError):
+        return None, "Schur form failed"
+    if sdim != n:
+        return None, f"imaginary-axis eigenvalues of the Hamiltonian ({sdim} stable of {2 * n})"
+    U1, U2 = Z[:n, :n], Z[n:, :n]
+    try:
+        X = np.linalg.solve(U1.T, U2.T).T
+    except np.linalg.LinAlgError:
+        return None, "stable subspace not complementary"
+    if not np.all(np.isfinite(X)):
+        return None, "solution not finite"
+    return 0.5 * (X + X.T), ""
+
+
+def _care_checks(a, b, q, r, s, X) -> tuple[bool, str]:
+    """Residual within 1e-7 of the equation's scale, stabilising, X ≥ 0."""
     K = np.linalg.solve(r, b.T @ X + s.T)
     res = a.T @ X + X @ a - (X @ b + s) @ K + q
-    nx = max(1.0, np.linalg.norm(X, 2))
-    scale = max(1.0, np.linalg.norm(a, 2) * nx + np.linalg.norm(q, 2)
-                + np.linalg.norm(X @ b + s, 2) * np.linalg.norm(K, 2))
-    if np.linalg.norm(res, 2) > 1e-7 * scale:
-        return None, f"{what}: residual {np.linalg.norm(res, 2):.2e} too large"
-    if max_real_part(a - b @ K) >= -1e-10 * max(1.0, np.linalg.norm(a, 2)):
-        return None, f"{what}: solution is not stabilising"
+    # Frobenius norms (within √n of the 2-norms; an SVD per check cost more than the
+    # Schur form itself)
+    nx = max(1.0, np.linalg.norm(X))
+    na = np.linalg.norm(a)
+    scale = max(1.0, na * nx + np.linalg.norm(q) + np.linalg.norm(X @ b + s) * np.linalg.norm(K))
+    rn = np.linalg.norm(res)
+    if not np.isfinite(rn) or rn > 1e-7 * scale:
+        return False, f"residual {rn:.2e} too large"
+    if max_real_part(a - b @ K) >= -1e-10 * max(1.0, na):
+        return False, "solution is not stabilising"
     lmin = float(np.min(np.linalg.eigvalsh(X))) if X.size else 0.0
     if lmin < -1e-8 * nx:
-        return None, f"{what}: solution not positive semi-definite (min eig {lmin:.3e})"
-    return X, ""
+        return False, f"solution not positive semi-definite (min eig {lmin:.3e})"
+    return True, ""
 
 
 def _parrott_bound(P: _Normalised, nu: int, ny: int) -> float:
@@ -136,11 +187,13 @@ def _parrott_bound(P: _Normalised, nu: int, ny: int) -> float:
     return float(max(nt, nl))
 
 
-def _feasible(P: _Normalised, g: float, nu: int, ny: int, *, full_info: bool = False):
+def _feasible(P: _Normalised, g: float, nu: int, ny: int, *, full_info: bool = False,
+              parrott: float | None = None):
     """Test γ; returns (ok, reason, data) with data = (X, Y, F, L) when ok."""
     nz, nw = P.D11.shape
     n = P.A.shape[0]
-    if g <= _parrott_bound(P, nu, ny) * (1.0 + 1e-12):
+    lb = _parrott_bound(P, nu, ny) if parrott is None else parrott
+    if g <= lb * (1.0 + 1e-12):
         return False, "γ below the feedthrough (Parrott) bound", None
     D12 = np.vstack([np.zeros((nz - nu, nu)), np.eye(nu)])
     D1 = np.hstack([P.D11, D12])
@@ -414,8 +467,9 @@ class Riccati:
                         b0.D21, b0.D22)
         P = _normalise_sf(b) if state_feedback else _normalise(b)
         lb = _parrott_bound(P, nu, ny) if not state_feedback else 0.0
-        test = (lambda g: _feasible(P, g, nu, ny, full_info=True)) if state_feedback else \
-            (lambda g: _feasible(P, g, nu, ny))
+        pb = _parrott_bound(P, nu, ny)
+        test = (lambda g: _feasible(P, g, nu, ny, full_info=True, parrott=pb)) \
+            if state_feedback else (lambda g: _feasible(P, g, nu, ny, parrott=pb))
         counter = [0]
 
         def probe(g):
