@@ -9,13 +9,16 @@ import pytest
 from casgla.control import (
     LMI,
     ConstrainedLMI,
+    Riccati,
     SynthesisError,
     WeightedLimits,
     closed_loop,
     one_minus_cosine,
     one_minus_cosine_energy,
+    plant_from_matrices,
     simulate_saturated,
     synthesise,
+    worst_case_peak,
     worst_peaks,
 )
 from casgla.control import benchmarks as bm
@@ -127,3 +130,141 @@ def test_simulation_bad_inputs():
         simulate_saturated(P, K, GUST, t_final=-1.0, rtol=1e-6, atol=1e-9)
     with pytest.raises(ValueError, match=r"duration \[s\]"):
         one_minus_cosine(1.0, 0.0)
+
+
+# --- exact energy-to-peak gain -------------------------------------------------------------
+def _first_order(a, k, d21=0.0):
+    # x' = -a x + w + u, z = x, y = x + d21 n; static u = k y
+    w = [[1.0, 0.0]] if d21 else [[1.0]]
+    P = plant_from_matrices([[-a]], w, [[1.0]], [[1.0]], [[1.0]], None, [[0.0]],
+                            [[0.0, d21]] if d21 else [[0.0]],
+                            w=["w", "n"] if d21 else ["w"])
+    K = ct.ss([], [], [], [[k]], inputs=list(P.y), outputs=list(P.u))
+    return P, K
+
+
+def test_worst_case_peak_closed_form():
+    # x' = -(a - k) x + w, e = x + 2u = (1 + 2k) x: W = 1/(2(a - k)), so the worst peak over
+    # ∫ w² ≤ E is |1 + 2k| sqrt(E / (2 (a - k))) (Gramian in closed form)
+    a, k, E = 3.0, -0.5, 0.7
+    P, K = _first_order(a, k)
+    g = worst_case_peak(P, K, [1.0], [2.0], energy=E)
+    assert g == pytest.approx(abs(1 + 2 * k) * np.sqrt(E / (2 * (a - k))), rel=1e-12)
+    # the state-only helper agrees with the row form
+    np.testing.assert_allclose(worst_peaks(P, K, ["x_0"], ["w"], E),
+                               [np.sqrt(E / (2 * (a - k)))], rtol=1e-12)
+
+
+def test_worst_case_peak_attained_by_reversed_impulse_response():
+    # the bound is attained: w*(t) = Bᵀ e^{Aᵀ(T-t)} cᵀ, scaled to energy E, drives e(T) to
+    # the bound as T → ∞ (here T = 12 time constants: e^{-24} of the Gramian is left out)
+    P = bm.aeroelastic_modal_plant(1, n_modes=1, n_gust=1)
+    K = synthesise(P, Riccati()).system
+    c = np.zeros(P.n_states)
+    c[P.state_index("delta_dot")] = 1.0
+    E = 0.5
+    g = worst_case_peak(P, K, c, energy=E, gusts=["w_g"])
+    L = closed_loop(P, K, w=["w_g"], z=["z_tip"])
+    A, B = np.asarray(L.A), np.asarray(L.B)
+    ce = np.concatenate([c, np.zeros(A.shape[0] - P.n_states)])
+    T = 12.0 / min(abs(np.linalg.eigvals(A).real))
+    s_ = np.linspace(0.0, T, 20001)
+    # v(s) = Bᵀ e^{Aᵀ s} cᵀ: the impulse response of the adjoint (exact at the samples)
+    v = np.ravel(ct.impulse_response(ct.ss(A.T, ce[:, None], B.T, 0.0), s_).outputs)
+    w = v[::-1]                                   # w(t) = v(T - t)
+    w *= np.sqrt(E / np.trapezoid(w * w, s_))
+    x = ct.forced_response(ct.ss(A, B, ce[None, :], 0.0), s_, w).outputs
+    # linear interpolation of w between 20001 samples: O(dt²) of the peak
+    assert abs(np.ravel(x)[-1]) == pytest.approx(g, rel=1e-3)
+
+
+def test_worst_case_peak_feedthrough_and_errors():
+    P, K = _first_order(1.0, 0.5, d21=0.1)
+    # u = k (x + 0.1 n) puts n straight into e = u: an L2 input gives an unbounded peak
+    assert worst_case_peak(P, K, [0.0], [1.0], energy=1.0) == np.inf
+    assert np.isfinite(worst_case_peak(P, K, [1.0], None, energy=1.0))
+    with pytest.raises(ValueError, match="energy"):
+        worst_case_peak(P, K, [1.0], energy=0.0)
+    with pytest.raises(ValueError, match="c: a finite row over the 1 plant states"):
+        worst_case_peak(P, K, [1.0, 2.0], energy=1.0)
+    with pytest.raises(ValueError, match="d: a finite row over the 1 control inputs"):
+        worst_case_peak(P, K, [1.0], [1.0, 2.0], energy=1.0)
+
+
+# --- constrained design: generic peak outputs and a grid of limits ------------------------
+def _hinge_row(P):
+    # a hinge-moment-like output: flap angle, rate and acceleration (the control input)
+    # and the first modal displacement, in one row
+    c = np.zeros(P.n_states)
+    c[P.state_index("delta")] = 2.0
+    c[P.state_index("delta_dot")] = 0.3
+    c[0] = 0.5
+    return c, np.array([0.02])
+
+
+@pytest.mark.parametrize("noise", [None, 1e-2])
+def test_peak_outputs_hook_bounds_a_hinge_moment(designs, noise):
+    P0, K0 = designs[0], designs[1]
+    P = P0 if noise is None else bm.aeroelastic_modal_plant(0, noise=noise)
+    c, d = _hinge_row(P)
+    gusts = None if noise is None else ("w_g", "n_y_tip")  # with noise: d D̂ D21 = 0 imposed
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        Ku = K0 if noise is None else synthesise(P, LMI())
+        free = worst_case_peak(P, Ku.system, c, d, energy=ENERGY, gusts=gusts)
+        bound = 0.5 * free
+        K = synthesise(P, ConstrainedLMI(delta_max=None, rate_max=None, gust_energy=ENERGY,
+                                         gusts=gusts, peak_outputs={"hinge": (c, d, bound)}))
+    (rep,) = K.diagnostics["limits"]
+    assert rep.state == "hinge"
+    peak = worst_case_peak(P, K.system, c, d, energy=ENERGY, gusts=gusts)
+    assert peak == pytest.approx(rep.worst_peak, rel=1e-9)
+    assert peak <= bound * (1 + 1e-3)          # the check's own tolerance
+    assert rep.slack == pytest.approx(1.0 - peak / bound)
+    assert K.gamma_optimal >= Ku.gamma_optimal * (1 - 1e-4)
+
+
+def test_peak_outputs_bad_input():
+    with pytest.raises(ValueError, match=r"peak_outputs\['h'\]"):
+        ConstrainedLMI(delta_max=None, rate_max=None, gust_energy=1.0,
+                       peak_outputs={"h": ([1.0], None)})
+    with pytest.raises(ValueError, match=r"peak_outputs\['h'\] bound"):
+        ConstrainedLMI(delta_max=None, rate_max=None, gust_energy=1.0,
+                       peak_outputs={"h": ([1.0], None, -1.0)})
+    P = bm.aeroelastic_modal_plant(0)
+    with pytest.raises(ValueError, match=r"peak_outputs\['h'\] c"):
+        ConstrainedLMI(delta_max=None, rate_max=None, gust_energy=1.0,
+                       peak_outputs={"h": ([1.0], None, 1.0)}).design(P)
+
+
+def _grid_designs(seed, factors):
+    P = bm.aeroelastic_modal_plant(seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        K0 = synthesise(P, LMI())
+        p0 = worst_peaks(P, K0.system, ["delta", "delta_dot"], ["w_g"], ENERGY)
+        out = {}
+        for fd, fr in factors:
+            lim = (fd * p0[0], fr * p0[1])
+            K = synthesise(P, ConstrainedLMI(delta_max=lim[0], rate_max=lim[1],
+                                             gust_energy=ENERGY, gusts=("w_g",)))
+            out[(fd, fr)] = (K, lim)
+    return P, K0, out
+
+
+def _check_grid(P, K0, out):
+    for (fd, fr), (K, lim) in out.items():
+        pk = worst_peaks(P, K.system, ["delta", "delta_dot"], ["w_g"], ENERGY)
+        assert np.all(pk <= np.array(lim) * (1 + 1e-3)), (fd, fr, pk, lim)
+        assert K.gamma_optimal >= K0.gamma_optimal * (1 - 1e-4)
+        assert abs(K.gamma_verified / K.gamma_reported - 1.0) < 1e-3
+        # limits at least as loose as a unconstrained design's own peaks cost nothing
+        if fd >= 1.0 and fr >= 1.0:
+            assert K.gamma_verified <= K0.gamma_verified * (1 + 1e-3)
+
+
+def test_constrained_grid_around_the_unconstrained_peaks():
+    # the issue's failing cases: limits from 3x to 0.5x of the unconstrained worst peaks,
+    # δ at or below the unconstrained peak; every one must give a verified design
+    P, K0, out = _grid_designs(0, [(3.0, 3.0), (1.0, 1.0), (1.0, 0.5), (0.5, 0.5)])
+    _check_grid(P, K0, out)

@@ -10,7 +10,13 @@ Entry point::
 Every controller's γ is recomputed from its closed loop (:mod:`casgla.control.norms`).
 """
 
-from casgla.control.constrained import ConstrainedLMI, LimitReport, WeightedLimits, worst_peaks
+from casgla.control.constrained import (
+    ConstrainedLMI,
+    LimitReport,
+    WeightedLimits,
+    worst_case_peak,
+    worst_peaks,
+)
 from casgla.control.lmi import LMI
 from casgla.control.norms import closed_loop, energy_to_peak, hinf_norm, is_stable
 from casgla.control.plant import (
@@ -35,7 +41,8 @@ from casgla.control.synthesis import synthesise
 from casgla.control.types import Controller, SynthesisError, VerificationError
 
 __all__ = [
-    "LMI", "ConstrainedLMI", "LimitReport", "WeightedLimits", "worst_peaks",
+    "LMI", "ConstrainedLMI", "LimitReport", "WeightedLimits", "worst_case_peak",
+    "worst_peaks",
     "SaturatedSimulation", "one_minus_cosine", "one_minus_cosine_energy", "simulate_saturated",
     "Controller", "GeneralisedPlant", "Hinfsyn", "Riccati", "SynthesisError",
     "VerificationError", "closed_loop", "energy_to_peak", "generalised_plant", "gla_plant",

@@ -25,7 +25,7 @@ from casgla.control.plant import PlantBlocks
 
 
 def multiobjective_program(b: PlantBlocks, rows: list[tuple[np.ndarray, np.ndarray]], *,
-                           mu: float | None, bound: float, eps: float):
+                           mu: float | None, bound: float, eps: float, alpha: float = 0.0):
     """min μ (``mu=None``) or, at fixed μ, the most interior ``X - Y⁻¹`` (max t ≤ 1).
 
     ``rows``: ``(c, d)`` per peak output, already divided by its bound (shapes (n,),
@@ -53,6 +53,11 @@ def multiobjective_program(b: PlantBlocks, rows: list[tuple[np.ndarray, np.ndarr
     e.term(2 * C1, Y, In, (iz, i1)).term(2 * D12, Ch, In, (iz, i1))
     e.const(2 * C1, (iz, i2)).term(2 * D12, Dh, C2, (iz, i2))
     e.const(2 * D11, (iz, iw)).term(2 * D12, Dh, D21, (iz, iw))
+    if alpha > 0.0:
+        # decay rate: 𝒜 + 𝒜ᵀ + 2α 𝒫 with 𝒫 = [[Y, I], [I, X]] puts every closed-loop pole
+        # left of -α (the certificate is then a Lyapunov function decaying at 2α)
+        e.term(2 * alpha * In, Y, In, (i1, i1)).term(2 * alpha * In, X, In, (i2, i2))
+        e.const(4 * alpha * In, (i2, i1))
     e.const(-Iw, (iw, iw))
     if mu is None:
         e.scaled(s, -Iz, (iz, iz))

@@ -51,8 +51,9 @@ from casgla.control.norms import (
     energy_to_peak,
     hinf_norm,
     lft_matrices,
+    stability_threshold,
 )
-from casgla.control.plant import GeneralisedPlant, with_state_weights
+from casgla.control.plant import GeneralisedPlant, plant_from_matrices
 from casgla.control.scaling import check_stabilisable, loop_stable
 from casgla.control.types import RawDesign, SynthesisError
 
@@ -68,14 +69,15 @@ def _positive(x, name, unit):
 
 @dataclass(frozen=True)
 class LimitReport:
-    """One flap limit after the design.
+    """One peak limit after the design.
 
     Attributes
     ----------
     state : str
-        Plant state limited (``"delta"`` [rad] or ``"delta_dot"`` [rad/s]).
+        Output limited: a plant state (``"delta"`` [rad], ``"delta_dot"`` [rad/s]) or the
+        name of a ``peak_outputs`` entry.
     limit : float
-        The limit [rad or rad/s].
+        The limit [unit of the output].
     worst_peak : float
         Exact worst-case peak over all gusts of energy ≤ E: ``sqrt(E cᵀ W c)``.
     active : bool
@@ -90,16 +92,57 @@ class LimitReport:
     worst_peak: float
     active: bool
 
+    @property
+    def slack(self) -> float:
+        """``1 - worst_peak / limit``: the fraction of the limit left unused [-]."""
+        return 1.0 - self.worst_peak / self.limit
 
-def _limits(delta_max, rate_max, delta_state, rate_state):
+
+def _parse_peak_outputs(peak_outputs) -> tuple | None:
+    """``{name: (c, d, bound)}`` → ``((name, c, d, bound), ...)`` with checked bounds."""
+    extra = []
+    for name, spec in dict(peak_outputs or {}).items():
+        try:
+            c, d, bound = spec
+        except (TypeError, ValueError):
+            raise ValueError(f"peak_outputs[{name!r}]: expected (c row, d row or None, "
+                             f"bound), got {spec!r}") from None
+        bound = _positive(bound, f"peak_outputs[{name!r}] bound", "unit of the output")
+        if bound is None:
+            raise ValueError(f"peak_outputs[{name!r}]: a bound > 0 is required")
+        extra.append((str(name), np.asarray(c, dtype=float).ravel(),
+                      None if d is None else np.asarray(d, dtype=float).ravel(), bound))
+    return tuple(extra) or None
+
+
+def _peak_specs(plant, strategy) -> list:
+    """[(name, c row, d row, limit)] of a strategy's limits over the plant's signals."""
+    n, nu = plant.n_states, len(plant.u)
     out = []
-    if delta_max is not None:
-        out.append((delta_state, delta_max))
-    if rate_max is not None:
-        out.append((rate_state, rate_max))
-    if not out:
-        raise ValueError("limits: give delta_max [rad] and/or rate_max [rad/s]")
+    for st, lim in ((strategy.delta_state, strategy.delta_max),
+                    (strategy.rate_state, strategy.rate_max)):
+        if lim is not None:
+            c = np.zeros(n)
+            c[plant.state_index(st)] = 1.0
+            out.append((st, c, np.zeros(nu), lim))
+    for name, c, d, bound in strategy.peak_outputs or ():
+        rows, drows = _rows(plant, c, d, f"peak_outputs[{name!r}] c",
+                            f"peak_outputs[{name!r}] d")
+        out.append((name, rows[0], drows[0], bound))
     return out
+
+
+def _with_output_weights(plant: GeneralisedPlant, specs, weights) -> GeneralisedPlant:
+    """Append performance outputs ``z_<name> = weight (c x + d u)``."""
+    b = plant.blocks()
+    C = np.array([wt * c for (_, c, _, _), wt in zip(specs, weights, strict=True)])
+    D = np.array([wt * d for (_, _, d, _), wt in zip(specs, weights, strict=True)])
+    k = len(specs)
+    return plant_from_matrices(b.A, b.B1, b.B2, np.vstack([b.C1, C]), b.C2,
+                               np.vstack([b.D11, np.zeros((k, len(plant.w)))]),
+                               np.vstack([b.D12, D]), b.D21, b.D22, w=plant.w, u=plant.u,
+                               z=plant.z + tuple(f"z_{s[0]}" for s in specs), y=plant.y,
+                               states=plant.states)
 
 
 def _gust_names(plant, gusts):
@@ -251,6 +294,11 @@ class ConstrainedLMI:
         limits push the Lyapunov variables further out than the unconstrained problem).
     max_relax : int
         Relaxation steps of step 4 (0 keeps the certified bounds); >= 0. Default 3.
+    decay_rate : float or None
+        Every closed-loop pole is kept left of ``-decay_rate`` [1/s] (an LMI constraint on
+        the common Lyapunov matrix); >= 0. Default: a tenth of the slowest decay rate of
+        the plant's own stable poles. Without it the peak bounds favour flap modes that
+        barely decay, whose closed loops cannot be verified stable in floating point.
     """
 
     delta_max: float | None
@@ -265,8 +313,11 @@ class ConstrainedLMI:
     margin: float = 2e-4
     kappa: float = 1e8
     max_relax: int = 3
+    decay_rate: float | None = None
     method: str = "constrained-lmi"
     _lmi: LMI = field(init=False, repr=False, compare=False)
+    _alpha: list = field(default_factory=lambda: [0.0], init=False, repr=False,
+                         compare=False)
 
     def __post_init__(self):
         object.__setattr__(self, "delta_max", _positive(self.delta_max, "delta_max", "rad"))
@@ -275,22 +326,15 @@ class ConstrainedLMI:
         if e is None:
             raise ValueError("gust_energy [(m/s)^2 s]: required")
         object.__setattr__(self, "gust_energy", e)
-        extra = []
-        for name, spec in dict(self.peak_outputs or {}).items():
-            try:
-                c, d, bound = spec
-            except (TypeError, ValueError):
-                raise ValueError(f"peak_outputs[{name!r}]: expected (c row, d row or None, "
-                                 f"bound), got {spec!r}") from None
-            bound = _positive(bound, f"peak_outputs[{name!r}] bound", "unit of the output")
-            if bound is None:
-                raise ValueError(f"peak_outputs[{name!r}]: a bound > 0 is required")
-            extra.append((str(name), np.asarray(c, dtype=float).ravel(),
-                          None if d is None else np.asarray(d, dtype=float).ravel(), bound))
+        extra = _parse_peak_outputs(self.peak_outputs) or ()
         object.__setattr__(self, "peak_outputs", tuple(extra) or None)
         if self.delta_max is None and self.rate_max is None and not extra:
             raise ValueError("limits: give delta_max [rad], rate_max [rad/s] and/or "
                              "peak_outputs")
+        if self.decay_rate is not None and not (np.isfinite(self.decay_rate)
+                                                and self.decay_rate >= 0):
+            raise ValueError(f"decay_rate [1/s]: must be finite and >= 0, got "
+                             f"{self.decay_rate}")
         if not (isinstance(self.max_relax, int) and self.max_relax >= 0):
             raise ValueError(f"max_relax [-]: must be an integer >= 0, got {self.max_relax}")
         object.__setattr__(self, "_lmi", LMI(solver=self.solver, fallback="CVXOPT",
@@ -298,18 +342,7 @@ class ConstrainedLMI:
 
     def _specs(self, plant):
         """[(name, c row, d row, limit)] over the plant's states and control inputs."""
-        n, nu = plant.n_states, len(plant.u)
-        out = []
-        for st, lim in ((self.delta_state, self.delta_max), (self.rate_state, self.rate_max)):
-            if lim is not None:
-                c = np.zeros(n)
-                c[plant.state_index(st)] = 1.0
-                out.append((st, c, np.zeros(nu), lim))
-        for name, c, d, bound in self.peak_outputs or ():
-            rows, drows = _rows(plant, c, d, f"peak_outputs[{name!r}] c",
-                                f"peak_outputs[{name!r}] d")
-            out.append((name, rows[0], drows[0], bound))
-        return out
+        return _peak_specs(plant, self)
 
     def design(self, plant: GeneralisedPlant) -> RawDesign:
         """Solve the multi-objective design; raises SynthesisError (e.g. infeasible limits)."""
@@ -353,6 +386,14 @@ class ConstrainedLMI:
                 return RawDesign(*K0, float(raw0.gamma), diag,
                                  gamma_optimal=raw0.gamma_optimal, w=gusts, z=perf)
         g0 = raw0.gamma if raw0 is not None and raw0.gamma > 0 else 1.0
+        if self.decay_rate is not None:
+            alpha = float(self.decay_rate)
+        else:
+            lam = np.linalg.eigvals(b0.A)
+            slow = -lam.real[lam.real < -stability_threshold(b0.A)]
+            alpha = 0.1 * float(slow.min()) if slow.size else 0.0
+        self._alpha[0] = alpha
+        diag["decay_rate"] = alpha
         sc = scale_plant(b0, sz=g0)
         nu_ = lims / np.sqrt(E)
         # rows in the balanced, scaled coordinates (x = diag(t) x_b, u = su ũ)
@@ -416,6 +457,10 @@ class ConstrainedLMI:
                 break
         diag.update({"relaxation": history, "log": log})
         if best is None:
+            fb = self._weighted_fallback(plant, sub, b0, gusts, perf, specs, rows, drows,
+                                         lims, diag, t0)
+            if fb is not None:
+                return fb
             raise SynthesisError(
                 "constrained-lmi: no verified controller meets the limits "
                 f"{dict(zip(names, lims.tolist(), strict=True))} (the limits are infeasible, "
@@ -440,6 +485,37 @@ class ConstrainedLMI:
                 if np.all(best["relax"] == 1.0) else best["gamma"]
         return RawDesign(*best["K"], float(best["gamma"]), diag, gamma_optimal=float(g_opt),
                          w=gusts, z=perf)
+
+    def _weighted_fallback(self, plant, sub, b0, gusts, perf, specs, rows, drows, lims,
+                           diag, t0):
+        """When no multi-objective design meets the limits: scaled weights in z (the
+        regular ``LMI()`` route for each weight), the controller verified on the gust →
+        performance channels like any other."""
+        wl = WeightedLimits(delta_max=self.delta_max, rate_max=self.rate_max,
+                            gust_energy=self.gust_energy, gusts=gusts,
+                            delta_state=self.delta_state, rate_state=self.rate_state,
+                            peak_outputs={s[0]: (s[1], s[2], s[3]) for s in
+                                          (self.peak_outputs or ())} or None,
+                            base=LMI(solver=self.solver, margin=self.margin), max_iter=4)
+        try:
+            raw = wl.design(plant.select(w=gusts))
+        except (SynthesisError, np.linalg.LinAlgError, ValueError) as exc:
+            diag["weighted_fallback"] = f"failed: {str(exc)[:300]}"
+            return None
+        K = (raw.Ak, raw.Bk, raw.Ck, raw.Dk)
+        ok, why, g_a = _self_check(b0, *K, np.inf)
+        peaks = _exact_peaks(b0, K, rows, drows, self.gust_energy) if ok else None
+        if not ok or not np.all(peaks <= lims * (1.0 + 1e-3)):
+            diag["weighted_fallback"] = f"rejected: {why or 'peaks above the limits'}"
+            return None
+        reports = [LimitReport(s, float(lim), float(p), bool(p >= 0.98 * lim))
+                   for s, lim, p in zip([s[0] for s in specs], lims, peaks, strict=True)]
+        diag.update({"formulation": "weighted-limits (fallback)", "limits": reports,
+                     "active_limits": [r.state for r in reports if r.active],
+                     "weighted_fallback": {"rho": raw.diagnostics.get("rho"),
+                                           "bisection": raw.diagnostics.get("bisection")},
+                     "solve_time": time.perf_counter() - t0})
+        return RawDesign(*K, float(g_a), diag, gamma_optimal=float(g_a), w=gusts, z=perf)
 
     def _attempt(self, sc, T, base, relax, b0, rows, drows, lims, log):
         """One design with the LMI bounds ``ν_i relax_i``: min γ in the coordinates ``T``
@@ -476,8 +552,15 @@ class ConstrainedLMI:
                     scX, TX = transform_states(scT, T2), TT @ T2
                 except np.linalg.LinAlgError:
                     scX, TX = scT, TT
+                # X, Y of the reconstruction bounded near the scale of the min-γ
+                # solution (in these coordinates): a loose bound lets the interior point
+                # drift to huge X, Y and an ill-conditioned I - XY
+                Ti = np.linalg.inv(T2) if scX is not scT else np.eye(len(X))
+                scale = max(np.linalg.norm(T2.T @ X @ T2 if scX is not scT else X, 2),
+                            np.linalg.norm(Ti @ Y @ Ti.T, 2), 1.0)
                 try:
-                    vals, info_c = self._interior(scX, rows_in(TX), g_c)
+                    vals, info_c = self._interior(scX, rows_in(TX), g_c,
+                                                  min(10.0 * scale, self.kappa))
                     Ak, Bk, Ck, Dk, cond = reconstruct(scX.b, *vals)
                     K = unscale(scX, Ak, Bk, Ck, Dk)
                 except (SynthesisError, np.linalg.LinAlgError) as exc:
@@ -496,7 +579,7 @@ class ConstrainedLMI:
 
     def _min_gamma(self, sc, rws):
         prog, c, v = multiobjective_program(sc.b, rws, mu=None, bound=self.kappa,
-                                            eps=self._lmi.eps)
+                                            eps=self._lmi.eps, alpha=self._alpha[0])
         x, info = self._lmi._run(prog, c, "constrained-lmi (min γ)")
         mu = float(x[v[6].offset])
         if not (np.isfinite(mu) and mu > 0):
@@ -518,10 +601,9 @@ class ConstrainedLMI:
             info["bound_use"] = use
         return float(np.sqrt(mu)), X, Y, info
 
-    def _interior(self, sc, rws, g_c):
-        bound = self.kappa
+    def _interior(self, sc, rws, g_c, bound):
         prog, c, v = multiobjective_program(sc.b, rws, mu=g_c * g_c, bound=bound,
-                                            eps=self._lmi.eps)
+                                            eps=self._lmi.eps, alpha=self._alpha[0])
         x, info = self._lmi._run(prog, c, "constrained-lmi (reconstruction)", final=True)
         info["t"] = float(x[v[6].offset])
         if not info["t"] > 0 and info["solver"] == "CLARABEL":
@@ -545,16 +627,16 @@ class ConstrainedLMI:
 
 @dataclass(frozen=True)
 class WeightedLimits:
-    """Flap limits by scaled weights in z (bisection on the weight scale ρ).
+    """Peak limits by scaled weights in z (bisection on the weight scale ρ).
 
-    Appends ``z_delta = ρ δ / ν_δ`` and ``z_delta_dot = ρ δ̇ / ν_δ̇`` (``ν = limit /
-    sqrt(E)``) and keeps the smallest ρ whose design meets the exact worst-case peak
-    limits. The reported γ is that of the weighted plant (on which the controller is
-    verified); the diagnostics give γ on the original channels.
+    Appends ``z_<name> = ρ e / ν`` for each limited output ``e`` (``δ``, ``δ̇`` and any
+    ``peak_outputs``; ``ν = limit / sqrt(E)``) and keeps the smallest ρ whose design meets
+    the exact worst-case peak limits. The reported γ is that of the weighted plant (on
+    which the controller is verified); the diagnostics give γ on the original channels.
 
     Parameters
     ----------
-    delta_max, rate_max, gust_energy, gusts, delta_state, rate_state
+    delta_max, rate_max, gust_energy, gusts, delta_state, rate_state, peak_outputs
         As for :class:`ConstrainedLMI`.
     base : strategy
         Synthesis used for each ρ (default ``LMI()``; ``Riccati(regularise=...)`` works
@@ -574,6 +656,7 @@ class WeightedLimits:
     rho_min: float = 1e-3
     rho_max: float = 1e4
     max_iter: int = 6
+    peak_outputs: Any = None
     method: str = "weighted-limits"
 
     def __post_init__(self):
@@ -583,41 +666,48 @@ class WeightedLimits:
         if e is None:
             raise ValueError("gust_energy [(m/s)^2 s]: required")
         object.__setattr__(self, "gust_energy", e)
-        _limits(self.delta_max, self.rate_max, self.delta_state, self.rate_state)
+        extra = _parse_peak_outputs(self.peak_outputs)
+        object.__setattr__(self, "peak_outputs", extra)
+        if self.delta_max is None and self.rate_max is None and not extra:
+            raise ValueError("limits: give delta_max [rad], rate_max [rad/s] and/or "
+                             "peak_outputs")
         if not (0 < self.rho_min < self.rho_max):
             raise ValueError(f"rho_min, rho_max [-]: need 0 < rho_min < rho_max, got "
                              f"{self.rho_min}, {self.rho_max}")
         if self.base is None:
             object.__setattr__(self, "base", LMI())
 
-    def _try(self, plant, rho, limits, gusts):
-        wts = {s: rho * np.sqrt(self.gust_energy) / lim for s, lim in limits}
-        Pw = with_state_weights(plant, wts)
+    def _try(self, plant, rho, specs, gusts):
+        wts = [rho * np.sqrt(self.gust_energy) / lim for *_, lim in specs]
+        Pw = _with_output_weights(plant, specs, wts)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             raw = self.base.design(Pw)
-        K = ct.ss(raw.Ak, raw.Bk, raw.Ck, raw.Dk, inputs=list(plant.y), outputs=list(plant.u))
-        if not loop_stable(plant.blocks(), raw.Ak, raw.Bk, raw.Ck, raw.Dk):
+        K = (raw.Ak, raw.Bk, raw.Ck, raw.Dk)
+        if not loop_stable(plant.blocks(), *K):
             return False, None, Pw, raw
-        peaks = worst_peaks(plant, K, [s for s, _ in limits], gusts, self.gust_energy)
-        ok = all(pk <= lim for pk, (_, lim) in zip(peaks, limits, strict=True))
+        sub = plant.select(w=gusts, z=plant.z[:1])
+        peaks = _exact_peaks(sub.blocks(), K, np.array([sp[1] for sp in specs]),
+                             np.array([sp[2] for sp in specs]), self.gust_energy)
+        ok = all(pk <= sp[3] for pk, sp in zip(peaks, specs, strict=True))
         return ok, peaks, Pw, raw
 
     def design(self, plant: GeneralisedPlant) -> RawDesign:
         """Find the smallest ρ meeting the limits; raises SynthesisError if none up to
         ``rho_max`` does."""
         t0 = time.perf_counter()
-        limits = _limits(self.delta_max, self.rate_max, self.delta_state, self.rate_state)
+        specs = _peak_specs(plant, self)
         gusts = _gust_names(plant, self.gusts)
-        for s, _ in limits:
-            plant.state_index(s)
         log = []
         # scan ρ upwards in factors of 2 (the peaks are not monotone in ρ: a heavy H∞
         # weight on δ flattens its frequency response but not its energy-to-peak gain, so
         # the first ρ that meets the limits brackets the bisection), then bisect
-        lo, hi, best, rho = None, None, None, self.rho_min
+        lo, hi, best, rho, last = None, None, None, self.rho_min, None
         while rho <= self.rho_max * (1 + 1e-12):
-            ok, peaks, Pw, raw = self._try(plant, rho, limits, gusts)
+            try:
+                ok, peaks, Pw, raw = self._try(plant, rho, specs, gusts)
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                ok, peaks = False, f"design failed: {str(exc)[:120]}"
             log.append((float(rho), ok))
             if ok:
                 hi, best = rho, (peaks, Pw, raw)
@@ -630,7 +720,10 @@ class WeightedLimits:
         if lo is not None:
             for _ in range(self.max_iter):
                 mid = np.sqrt(lo * hi)
-                ok, peaks, Pw_m, raw_m = self._try(plant, mid, limits, gusts)
+                try:
+                    ok, peaks, Pw_m, raw_m = self._try(plant, mid, specs, gusts)
+                except (SynthesisError, np.linalg.LinAlgError):
+                    ok = False
                 log.append((float(mid), ok))
                 if ok:
                     hi, best = mid, (peaks, Pw_m, raw_m)
@@ -642,8 +735,8 @@ class WeightedLimits:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             g_orig = hinf_norm(closed_loop(plant, K, w=gusts)).value
-        reports = [LimitReport(s, lim, float(pk), bool(pk >= 0.98 * lim))
-                   for (s, lim), pk in zip(limits, peaks, strict=True)]
+        reports = [LimitReport(sp[0], sp[3], float(pk), bool(pk >= 0.98 * sp[3]))
+                   for sp, pk in zip(specs, peaks, strict=True)]
         diag = dict(raw.diagnostics)
         diag.update({"rho": float(rho), "bisection": log, "limits": reports,
                      "active_limits": [r.state for r in reports if r.active],
