@@ -486,9 +486,9 @@ class LMI:
         sc, Rp, Sp = sc1, R1, S1
         for k in range(2, 5):
             best = min(p[1] for p in passes)
-            if ref is not None and np.isfinite(ref) and best * factor <= ref * (1 + 1e-3) \
-                    and not passes[-1][0]:
-                break
+            if ref is not None and np.isfinite(ref) and best * factor <= ref * (1 + 1e-3):
+                break  # confirmed by the cross-check (an inaccurate pass included: the
+                #        controller is verified against the same reference below)
             if (ref is None or not np.isfinite(ref)) and k > 2:
                 break
             try:
@@ -580,7 +580,9 @@ class LMI:
             msg = (f"lmi: the LMI optimum {gamma_opt:.6g} is {gamma_opt / ref - 1:.2%} above "
                    f"the Riccati route's verified {ref:.6g}: not optimal to 0.1 %")
             diag["optimality_note"] = msg
-        if passes[0][0]:
+        if passes[0][0] and (ref is None or not np.isfinite(ref)):
+            # an inaccurate solve confirms nothing by itself (with the cross-check, its γ
+            # and its controller's verified norm are compared with the Riccati route's)
             diag["optimal"] = False
         if ref is not None and np.isfinite(ref) and g_a > ref * (1.0 + 1e-3):
             # the optimum may be confirmed while the controller built near it is not

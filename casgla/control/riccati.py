@@ -392,7 +392,7 @@ class Riccati:
             except (SynthesisError, np.linalg.LinAlgError, ValueError) as exc:
                 steps.append({"eps": eps, "error": str(exc)[:200]})
                 break
-            g_given = _given_norm(bb, s.K)
+            g_given = _given_norm(b0, s.K)  # as synthesise verifies: given coordinates
             steps.append({"eps": eps, "gamma_regularised": s.gamma_c,
                           "gamma_given": g_given, "riccati_tests": s.diagnostics[
                               "riccati_tests"], "cond_Z": s.diagnostics["cond_Z"]})

@@ -1,5 +1,5 @@
 """Benchmark: H∞ synthesis times — Riccati, LMI per solver, the GLA LMI design on the
-14-state wing ROM — as ratios against a baseline implementation measured in the same run.
+16-state wing ROM plant — as ratios against a baseline implementation measured in the same run.
 
 * ``riccati``: ``Riccati()`` on seeded random regular plants of 4…60 states
   (``casgla.control.benchmarks.random_plant``; 2 gusts, 1 control, 2 performance outputs,
@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import platform
 import re
 import subprocess
@@ -45,10 +46,14 @@ REPO = HERE.parent.parent
 
 
 def timed(make, plant, repeats: int):
-    """Best-of-``repeats`` design time [s], or the failure message."""
-    best, err = None, None
+    """Best-of-``repeats`` design time [s], or the failure message.
+
+    Returns ``(wall, err)`` and records the CPU time of the same best run in
+    ``timed.cpu`` (on a shared machine the CPU time is the better measure of the work).
+    """
+    best, err, cpu = None, None, None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", UserWarning)
@@ -56,8 +61,10 @@ def timed(make, plant, repeats: int):
         except Exception as exc:  # a failure is a result of the benchmark
             err = f"{type(exc).__name__}: {str(exc)[:200]}"
             break
-        dt = time.perf_counter() - t0
-        best = dt if best is None else min(best, dt)
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
+        if best is None or dt < best:
+            best, cpu = dt, dc
+    timed.cpu = cpu
     return best, err
 
 
@@ -122,8 +129,10 @@ def main(argv=None) -> int:
         reps = 3 if n <= 16 else 1
         row = {"n": n}
         row["riccati"], row["riccati_error"] = timed(Riccati, P, reps)
+        row["riccati_cpu"] = timed.cpu
         if base is not None:
             row["riccati_baseline"], _ = timed(base.Riccati, P, reps)
+            row["riccati_baseline_cpu"] = timed.cpu
             if row["riccati"] and row["riccati_baseline"]:
                 row["riccati_speedup"] = row["riccati_baseline"] / row["riccati"]
         if n in lmi_orders:
@@ -131,10 +140,12 @@ def main(argv=None) -> int:
                 row[f"lmi_{s}"], row[f"lmi_{s}_error"] = timed(
                     lambda s=s: LMI(solver=s, fallback=None, time_limit=120.0), P, 1)
             row["lmi_default"], _ = timed(lambda: LMI(time_limit=300.0), P, 1)
+            row["lmi_default_cpu"] = timed.cpu
             row["lmi_gamma_verified"] = verified(LMI, P, synthesise)
             row["riccati_gamma_verified"] = verified(Riccati, P, synthesise)
             if base is not None:
                 row["lmi_baseline"], _ = timed(lambda: base.LMI(time_limit=300.0), P, 1)
+                row["lmi_baseline_cpu"] = timed.cpu
                 row["lmi_baseline_gamma_verified"] = verified(base.LMI, P, base.synthesise, base)
                 if row["lmi_default"] and row["lmi_baseline"]:
                     row["lmi_speedup"] = row["lmi_baseline"] / row["lmi_default"]
@@ -145,8 +156,10 @@ def main(argv=None) -> int:
         P, src = gla_rom_plant()
         gla = {"source": src, "n": P.n_states}
         gla["lmi"], gla["lmi_error"] = timed(LMI, P, 1)
+        gla["lmi_cpu"] = timed.cpu
         gla["lmi_gamma_verified"] = verified(LMI, P, synthesise)
         gla["riccati"], gla["riccati_error"] = timed(Riccati, P, 3)
+        gla["riccati_cpu"] = timed.cpu
         gla["riccati_gamma_verified"] = verified(Riccati, P, synthesise)
         for s in solvers:
             gla[f"lmi_{s}"], gla[f"lmi_{s}_error"] = timed(
@@ -154,13 +167,16 @@ def main(argv=None) -> int:
         if base is not None:
             gla["lmi_baseline"], gla["lmi_baseline_error"] = timed(
                 lambda: base.LMI(time_limit=600.0), P, 1)
+            gla["lmi_baseline_cpu"] = timed.cpu
             gla["lmi_baseline_gamma_verified"] = verified(base.LMI, P, base.synthesise, base)
             if gla["lmi"] and gla["lmi_baseline"]:
                 gla["lmi_speedup"] = gla["lmi_baseline"] / gla["lmi"]
         print(gla, flush=True)
     out = {"meta": {"quick": args.quick, "python": platform.python_version(),
                     "machine": platform.machine(), "baseline": args.baseline if base else None,
-                    "note": "design time only [s]; best of 3 for n <= 16 (Riccati)"},
+                    "note": "design time only [s]; best of 3 for n <= 16 (Riccati); *_cpu: "
+                    "process CPU time of the same run [s]",
+                    "load_average": list(os.getloadavg())},
            "rows": rows, "gla_rom": gla}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     tmp = args.out.with_suffix(".tmp")
