@@ -211,7 +211,12 @@ def test_peak_outputs_hook_bounds_a_hinge_moment(designs, noise):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         Ku = K0 if noise is None else synthesise(P, LMI())
-        free = worst_case_peak(P, Ku.system, c, d, energy=ENERGY, gusts=gusts)
+        # with sensor noise the unconstrained controller feeds the noise through Dk into
+        # δ̈ and so into the output (infinite peak); the state part sets the bound there
+        free = worst_case_peak(P, Ku.system, c, None if noise else d, energy=ENERGY,
+                               gusts=gusts)
+        if noise:
+            assert worst_case_peak(P, Ku.system, c, d, energy=ENERGY, gusts=gusts) == np.inf
         bound = 0.5 * free
         K = synthesise(P, ConstrainedLMI(delta_max=None, rate_max=None, gust_energy=ENERGY,
                                          gusts=gusts, peak_outputs={"hinge": (c, d, bound)}))

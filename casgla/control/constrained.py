@@ -51,7 +51,6 @@ from casgla.control.norms import (
     energy_to_peak,
     hinf_norm,
     lft_matrices,
-    stability_threshold,
 )
 from casgla.control.plant import GeneralisedPlant, plant_from_matrices
 from casgla.control.scaling import check_stabilisable, loop_stable
@@ -171,11 +170,29 @@ def _exact_peaks(b, K, rows, drows, energy: float) -> np.ndarray:
     """Exact worst-case peaks ``sqrt(E (C_e W C_eᵀ)_ii)`` (inf with a feedthrough)."""
     A, B, Ce, De = _peak_rows(b, K, rows, drows)
     out = np.full(Ce.shape[0], np.inf)
-    ok = ~np.any(De != 0.0, axis=1)
+    # a feedthrough at rounding level of its own product (d Dk D21 made zero by the
+    # design, evaluated in floating point) is none
+    Dk = K[3]
+    tiny = 100 * np.finfo(float).eps * (np.linalg.norm(drows, axis=1) * np.linalg.norm(Dk)
+                                        * np.linalg.norm(b.D21))
+    ok = np.all(np.abs(De) <= tiny[:, None], axis=1)
     if np.any(ok):
         out[ok] = np.sqrt(energy) * energy_to_peak((A, B, Ce[ok], np.zeros((ok.sum(),
                                                                              B.shape[1]))))
     return out
+
+
+def _no_feedthrough(K, drows, D21):
+    """Project ``Dk`` so that ``d Dk D21 = 0`` holds to rounding (the LMI imposes it to
+    the solver's tolerance only): ``Dk - P_d Dk P_21`` with the orthogonal projectors on
+    the span of the rows ``d`` and on the range of ``D21``."""
+    Ak, Bk, Ck, Dk = K
+    d = drows[np.any(drows != 0.0, axis=1)]
+    if not d.size or not np.any(D21):
+        return K
+    Pd = np.linalg.pinv(d) @ d
+    P21 = D21 @ np.linalg.pinv(D21)
+    return Ak, Bk, Ck, Dk - Pd @ Dk @ P21
 
 
 def worst_case_peak(plant: GeneralisedPlant, controller: ct.StateSpace, c, d=None, *,
@@ -294,11 +311,9 @@ class ConstrainedLMI:
         limits push the Lyapunov variables further out than the unconstrained problem).
     max_relax : int
         Relaxation steps of step 4 (0 keeps the certified bounds); >= 0. Default 3.
-    decay_rate : float or None
+    decay_rate : float
         Every closed-loop pole is kept left of ``-decay_rate`` [1/s] (an LMI constraint on
-        the common Lyapunov matrix); >= 0. Default: a tenth of the slowest decay rate of
-        the plant's own stable poles. Without it the peak bounds favour flap modes that
-        barely decay, whose closed loops cannot be verified stable in floating point.
+        the common Lyapunov matrix); >= 0. Default 0 (none).
     """
 
     delta_max: float | None
@@ -313,7 +328,7 @@ class ConstrainedLMI:
     margin: float = 2e-4
     kappa: float = 1e8
     max_relax: int = 3
-    decay_rate: float | None = None
+    decay_rate: float = 0.0
     method: str = "constrained-lmi"
     _lmi: LMI = field(init=False, repr=False, compare=False)
     _alpha: list = field(default_factory=lambda: [0.0], init=False, repr=False,
@@ -331,8 +346,7 @@ class ConstrainedLMI:
         if self.delta_max is None and self.rate_max is None and not extra:
             raise ValueError("limits: give delta_max [rad], rate_max [rad/s] and/or "
                              "peak_outputs")
-        if self.decay_rate is not None and not (np.isfinite(self.decay_rate)
-                                                and self.decay_rate >= 0):
+        if not (np.isfinite(self.decay_rate) and self.decay_rate >= 0):
             raise ValueError(f"decay_rate [1/s]: must be finite and >= 0, got "
                              f"{self.decay_rate}")
         if not (isinstance(self.max_relax, int) and self.max_relax >= 0):
@@ -386,12 +400,7 @@ class ConstrainedLMI:
                 return RawDesign(*K0, float(raw0.gamma), diag,
                                  gamma_optimal=raw0.gamma_optimal, w=gusts, z=perf)
         g0 = raw0.gamma if raw0 is not None and raw0.gamma > 0 else 1.0
-        if self.decay_rate is not None:
-            alpha = float(self.decay_rate)
-        else:
-            lam = np.linalg.eigvals(b0.A)
-            slow = -lam.real[lam.real < -stability_threshold(b0.A)]
-            alpha = 0.1 * float(slow.min()) if slow.size else 0.0
+        alpha = float(self.decay_rate)
         self._alpha[0] = alpha
         diag["decay_rate"] = alpha
         sc = scale_plant(b0, sz=g0)
@@ -422,6 +431,8 @@ class ConstrainedLMI:
                                                         if k in ("status", "gamma",
                                                                  "gamma_lmi", "peaks")}})
             st = res["status"]
+            if st == "ok" and not np.all(np.isfinite(res["peaks"])):
+                st = "failed"   # a feedthrough: no finite peak to scale the bounds by
             if st == "ok":
                 T = res["T"]
                 p = res["peaks"]
@@ -456,11 +467,13 @@ class ConstrainedLMI:
             else:
                 break
         diag.update({"relaxation": history, "log": log})
-        if best is None:
+        if best is None and any(h["status"] == "failed" for h in history):
+            # numerical failures (not a certified infeasibility): the weighted route
             fb = self._weighted_fallback(plant, sub, b0, gusts, perf, specs, rows, drows,
                                          lims, diag, t0)
             if fb is not None:
                 return fb
+        if best is None:
             raise SynthesisError(
                 "constrained-lmi: no verified controller meets the limits "
                 f"{dict(zip(names, lims.tolist(), strict=True))} (the limits are infeasible, "
@@ -496,7 +509,8 @@ class ConstrainedLMI:
                             delta_state=self.delta_state, rate_state=self.rate_state,
                             peak_outputs={s[0]: (s[1], s[2], s[3]) for s in
                                           (self.peak_outputs or ())} or None,
-                            base=LMI(solver=self.solver, margin=self.margin), max_iter=4)
+                            base=LMI(solver=self.solver, margin=self.margin), max_iter=4,
+                            rho_min=1e-2, rho_max=1e3)
         try:
             raw = wl.design(plant.select(w=gusts))
         except (SynthesisError, np.linalg.LinAlgError, ValueError) as exc:
@@ -562,7 +576,7 @@ class ConstrainedLMI:
                     vals, info_c = self._interior(scX, rows_in(TX), g_c,
                                                   min(10.0 * scale, self.kappa))
                     Ak, Bk, Ck, Dk, cond = reconstruct(scX.b, *vals)
-                    K = unscale(scX, Ak, Bk, Ck, Dk)
+                    K = _no_feedthrough(unscale(scX, Ak, Bk, Ck, Dk), drows, b0.D21)
                 except (SynthesisError, np.linalg.LinAlgError) as exc:
                     log.append(f"γ {g * factor:.6g}, margin {margin:g}: {exc}")
                     continue
