@@ -101,8 +101,11 @@ def test_vanishing_infimum_is_reported(seed):
     assert "infimum" in R.diagnostics["infimum_note"]
 
 
-def test_lmi_vanishing_infimum():
-    P = bm.structured_plant(0, 3, "infimum_zero")
+@pytest.mark.parametrize("seed, n", [(0, 3), (1, 4), (2, 3)])
+def test_lmi_vanishing_infimum(seed, n):
+    # the reconstruction used to fail on two of these three (issue); now every one gives
+    # a verified controller and the infimum-0 report
+    P = bm.structured_plant(seed, n, "infimum_zero")
     L = _lmi(P)
     _check_reported(L)
     assert L.diagnostics["infimum_zero"] and L.gamma_optimal == 0.0
