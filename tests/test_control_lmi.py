@@ -75,3 +75,11 @@ def test_infeasible_raises_and_inaccurate_warns():
 def test_bad_options(kw, match):
     with pytest.raises(ValueError, match=match):
         LMI(**kw)
+
+
+def test_time_limit_covers_the_fallbacks():
+    # one budget for the whole design: once it is spent, neither the direct programs nor
+    # the change-of-variables fallback start another solve
+    P = bm.random_plant(7010, 10, nw=2, nz=2)
+    with pytest.raises(SynthesisError, match="time limit"):
+        LMI(time_limit=1e-6).design(P)

@@ -323,6 +323,9 @@ class LMI:
 
     def design(self, plant: GeneralisedPlant) -> RawDesign:
         """Solve the LMI synthesis for ``plant``; raises SynthesisError / ValueError."""
+        # one deadline for the whole design, fallbacks included
+        self._deadline[0] = None if self.time_limit is None else \
+            time.perf_counter() + self.time_limit
         with dense_threads(plant.n_states):
             if self.formulation == "sgc":
                 return self._design_sgc(plant)
@@ -458,7 +461,6 @@ class LMI:
         b0 = plant.blocks()
         check_stabilisable(b0)
         t0 = time.perf_counter()
-        self._deadline[0] = None if self.time_limit is None else t0 + self.time_limit
         diag: dict[str, Any] = {"formulation": "elimination"}
         ric = _riccati_cross_check(plant, b0) if self.cross_check else None
         cert = None
@@ -657,7 +659,6 @@ class LMI:
         b0 = plant.blocks()
         check_stabilisable(b0)
         t0 = time.perf_counter()
-        self._deadline[0] = None if self.time_limit is None else t0 + self.time_limit
         diag: dict[str, Any] = {}
         # pass 1 on the balanced plant; pass 2 in the state coordinates that balance its
         # X and Y (contragredient transform, TᵀXT = T⁻¹YT⁻ᵀ diagonal), which often gains
