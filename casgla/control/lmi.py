@@ -643,12 +643,14 @@ class LMI:
                        "optimal": True})
             d2["solve_time"] = time.perf_counter() - t0
             return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2, gamma_optimal=0.0)
+        # judged, as for the elimination, by the controller's own verified norm
         d2["optimal"] = bool(ref is None or not np.isfinite(ref) or
-                             alt.gamma_optimal <= ref * (1 + 1e-3))
+                             alt.gamma <= ref * (1 + 1e-3))
         if not d2["optimal"]:
-            d2["optimality_note"] = (f"lmi: the LMI optimum {alt.gamma_optimal:.6g} is "
-                                     f"{alt.gamma_optimal / ref - 1:.2%} above the Riccati "
-                                     f"route's verified {ref:.6g}")
+            d2["optimality_note"] = (f"lmi (sgc fallback): the controller's verified norm "
+                                     f"{alt.gamma:.6g} is {alt.gamma / ref - 1:.2%} above the "
+                                     f"Riccati route's verified {ref:.6g} (LMI optimum "
+                                     f"{alt.gamma_optimal:.6g}): not optimal to 0.1 %")
             warnings.warn(d2["optimality_note"], UserWarning, stacklevel=4)
         d2["solve_time"] = time.perf_counter() - t0
         return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2,
