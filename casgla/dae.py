@@ -41,7 +41,8 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
                   t_grid: np.ndarray, x0: np.ndarray, z0: np.ndarray, p_val: np.ndarray, *,
                   rtol: float, atol: float, t: ca.SX | ca.MX | None = None,
                   max_step: float | None = None, linear_solver: str = "csparse",
-                  calc_ic: bool = False, max_order: int = 2, jit: bool = False) -> DAEResult:
+                  calc_ic: bool = False, max_order: int = 2, jit: bool = False,
+                  progress=None) -> DAEResult:
     """Integrate ``x' = ode(t, x, z, p)``, ``0 = alg(t, x, z, p)`` with IDAS.
 
     Parameters
@@ -66,6 +67,11 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
         Just-in-time compile the DAE functions with the system C compiler (``cc``).
     calc_ic : bool
         Let IDAS correct ``z0``; off by default because callers pass consistent values.
+    progress : casgla.io.Progress, optional
+        Report the simulated time reached: the grid is integrated in up to 20 equal
+        pieces (a uniform grid and a time-dependent DAE: one integrator with the start
+        time of a piece as a parameter; IDAS restarts at each piece, which changes the
+        result within the tolerances).
 
     Raises
     ------
@@ -95,15 +101,231 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
                      "jit_options": {"flags": ["-O1"], "verbose": False}})
     if max_step is not None:
         opts["max_step_size"] = float(max_step)
-    F = ca.integrator("idas", "idas", dae, float(t_grid[0]), t_grid[1:].tolist(), opts)
-    try:
-        out = F(x0=x0, z0=z0, p=p_val)
-    except RuntimeError as exc:
-        raise RuntimeError(f"IDAS failed: {exc}") from exc
-    xf = np.asarray(out["xf"]).T
-    zf = np.asarray(out["zf"]).T
+    m = _piece(t_grid) if progress is not None else None
+    if m is None:
+        F = ca.integrator("idas", "idas", dae, float(t_grid[0]), t_grid[1:].tolist(), opts)
+        try:
+            out = F(x0=x0, z0=z0, p=p_val)
+        except RuntimeError as exc:
+            raise RuntimeError(f"IDAS failed: {exc}") from exc
+        xf = np.asarray(out["xf"]).T
+        zf = np.asarray(out["zf"]).T
+        stats = dict(F.stats())
+        if progress is not None:
+            progress.update(float(t_grid[-1]), force=True)
+            progress.close()
+    else:
+        xf, zf, stats = _pieces(dae, t_grid, m, x0, z0, p_val, opts, progress)
     if not (np.all(np.isfinite(xf)) and np.all(np.isfinite(zf))):
         raise RuntimeError("IDAS returned non-finite states")
     xs = np.vstack([np.asarray(x0, dtype=float).ravel(), xf])
     zs = np.vstack([np.asarray(z0, dtype=float).ravel(), zf])
-    return DAEResult(t_grid, xs, zs, dict(F.stats()))
+    return DAEResult(t_grid, xs, zs, stats)
+
+
+def _piece(t_grid: np.ndarray) -> int | None:
+    """Samples per piece of a uniform grid (None: not uniform, or too short)."""
+    d = np.diff(t_grid)
+    if t_grid.size < 41 or np.ptp(d) > 1e-9 * d.mean():
+        return None
+    return int(np.ceil((t_grid.size - 1) / 20))
+
+
+def _pieces(dae: dict, t_grid: np.ndarray, m: int, x0, z0, p_val, opts, progress):
+    """Integrate ``t_grid`` in pieces of ``m`` intervals with one integrator: time is
+    ``tau + t_start``, ``t_start`` an extra parameter."""
+    t = dae.get("t")
+    if t is None:  # autonomous: the offset is not needed
+        t = type(dae["x"]).sym("t")
+    tau, t_start = type(t).sym("tau"), type(t).sym("t_start")
+    sub = {k: ca.substitute(dae[k], t, tau + t_start) for k in ("ode", "alg")}
+    dae2 = {"x": dae["x"], "z": dae["z"], "p": ca.vertcat(dae["p"], t_start), "t": tau} | sub
+    h = float(t_grid[1] - t_grid[0])
+    builds: dict[int, ca.Function] = {}
+    xs, zs, stats = [], [], {}
+    x, z = np.asarray(x0, float).ravel(), np.asarray(z0, float).ravel()
+    for a in range(0, t_grid.size - 1, m):
+        b = min(a + m, t_grid.size - 1)
+        if b - a not in builds:
+            builds[b - a] = ca.integrator("idas", "idas", dae2, 0.0,
+                                          (h * np.arange(1, b - a + 1)).tolist(), opts)
+        F = builds[b - a]
+        try:
+            out = F(x0=x, z0=z, p=np.concatenate([np.ravel(p_val), [t_grid[a]]]))
+        except RuntimeError as exc:
+            raise RuntimeError(f"IDAS failed after t = {t_grid[a]:.6g} s: {exc}") from exc
+        xs.append(np.asarray(out["xf"]).T)
+        zs.append(np.asarray(out["zf"]).T)
+        x, z = xs[-1][-1], zs[-1][-1]
+        for k, v in F.stats().items():
+            if isinstance(v, int | float) and not isinstance(v, bool):
+                stats[k] = stats.get(k, 0) + v
+        progress.update(float(t_grid[b]), force=b == t_grid.size - 1)
+    progress.close()
+    return np.vstack(xs), np.vstack(zs), stats
+
+
+# --------------------------------------------------------------------------------------
+# DAEs built on an assembled model, with an explicit sparse Jacobian
+# --------------------------------------------------------------------------------------
+#: IDAS options shared by every integrator of the project (see :func:`integrate_dae`).
+IDAS_OPTIONS = {"linear_solver": "csparse", "max_num_steps": 1_000_000, "calc_ic": False,
+                # accelerations are algebraic: keep them out of the local error test (their
+                # scale is set by stiff axial/shear modes and would stall the step size)
+                "suppress_algebraic": True,
+                # BDF orders > 2 are not A-stable: undamped stiff axial/shear modes near the
+                # imaginary axis would force tiny steps; BDF2 is A-stable
+                "max_order": 2,
+                # differentiate the DAE in one sweep of all directions: the assembled
+                # residual's custom Jacobian is then evaluated once per IDAS Jacobian (with
+                # CasADi's default of 64 directions per sweep it was evaluated 9 times on the
+                # UAV: 158 ms instead of 18 ms)
+                "common_options": {"helper_options": {"max_num_dir": 1 << 20}}}
+
+
+def wrapped_dae(inner, *, t: ca.MX, X: ca.MX, z: ca.MX, p: ca.MX, x, u, wg, par,
+                extra_ode: ca.MX | None = None, name: str = "dae") -> ca.Function:
+    """A DAE ``(t, x=X, z, p, u) -> (ode, alg, quad, zero)`` around an assembled model.
+
+    ``X = [x, extra]`` are the differential states (the model's first), the model is
+    evaluated at ``(x, z, u, wg, par)`` (MX expressions of ``t, X, z, p``) and
+    ``extra' = extra_ode``. The model's residual carries its assembled sparse Jacobian
+    (``custom_jacobian``), so IDAS differentiates only the small outer expressions and
+    calls the model's Jacobian once per Jacobian evaluation (with :data:`IDAS_OPTIONS`:
+    one sweep of all directions).
+
+    Parameters
+    ----------
+    inner : casgla.assembly.AssembledDAE
+    t, X, z, p : casadi.MX
+        Symbols: time, differential states, algebraic states, parameters.
+    x, u, wg, par : casadi.MX
+        Arguments of the model as expressions of ``(t, X, z, p)``.
+    extra_ode : casadi.MX, optional
+        Rates of ``X[n_x:]``.
+    """
+    n_extra = X.numel() - inner.layout.n_x
+    if extra_ode is None:
+        extra_ode = ca.MX(0, 1)
+    if extra_ode.numel() != n_extra:
+        raise ValueError(f"extra_ode: {n_extra} rates needed, got {extra_ode.numel()}")
+    ode_m, alg_m = inner.residual(x, z, u, wg, par)
+    uu = ca.MX.sym("u", 0)
+    return ca.Function(name, [t, X, z, p, uu],
+                       [ca.vertcat(ode_m, extra_ode), alg_m, ca.MX(0, 1), ca.MX(0, 1)],
+                       ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
+
+
+class IDAS:
+    """IDAS on a DAE function, built once per output grid and reused across runs.
+
+    Parameters
+    ----------
+    dae : casadi.Function
+        ``(t, x, z, p, u) -> (ode, alg, quad, zero)`` (e.g. :func:`wrapped_dae`).
+    rtol, atol : float
+        Tolerances (required: they set the accuracy).
+    max_step : float, optional
+        Largest internal step [s].
+    max_order : int
+        Largest BDF order (2: A-stable, the default).
+    """
+
+    def __init__(self, dae: ca.Function, *, rtol: float, atol: float,
+                 max_step: float | None = None, name: str = "idas", max_order: int = 2):
+        for nm, v in (("rtol", rtol), ("atol", atol)):
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{nm} [-]: integrator tolerance must be finite and > 0, got "
+                                 f"{v!r}")
+        if max_order not in (1, 2, 3, 4, 5):
+            raise ValueError(f"max_order: BDF order must be 1..5, got {max_order!r}")
+        self.dae, self.rtol, self.atol, self.max_step = dae, float(rtol), float(atol), max_step
+        self.name, self.max_order = name, int(max_order)
+        self._cache: dict[tuple, ca.Function] = {}
+
+    def integrator(self, t_grid: np.ndarray) -> ca.Function:
+        t_grid = np.asarray(t_grid, dtype=float)
+        key = ("grid", t_grid.size, float(t_grid[0]), float(t_grid[-1]),
+               hash(t_grid.tobytes()))
+        if key not in self._cache:
+            for k in [k for k in self._cache if k[0] != "piece"]:
+                del self._cache[k]  # one full grid at a time: integrators hold IDAS memory
+            self._cache[key] = ca.integrator(self.name, "idas", self.dae, float(t_grid[0]),
+                                             t_grid[1:].tolist(), self._opts())
+        return self._cache[key]
+
+    def _opts(self) -> dict:
+        opts = dict(IDAS_OPTIONS, abstol=self.atol, reltol=self.rtol, max_order=self.max_order)
+        if self.max_step is not None:
+            opts["max_step_size"] = float(self.max_step)
+        return opts
+
+    def _piece_integrator(self, n: int, h: float) -> ca.Function:
+        """IDAS over ``n`` intervals of ``h`` in the time ``tau = t - t_start`` with
+        ``t_start`` appended to the parameters (one build serves every piece)."""
+        key = ("piece", n, h)
+        if key not in self._cache:
+            d = self.dae
+            tau = ca.MX.sym("tau")
+            X = ca.MX.sym("x", d.size1_in(1))
+            z = ca.MX.sym("z", d.size1_in(2))
+            p = ca.MX.sym("p", d.size1_in(3) + 1)
+            u = ca.MX.sym("u", d.size1_in(4))
+            outs = d(tau + p[-1], X, z, p[:-1], u)
+            G = ca.Function(f"{self.name}_piece", [tau, X, z, p, u], list(outs),
+                            ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
+            self._cache[key] = ca.integrator(self.name, "idas", G, 0.0,
+                                             (h * np.arange(1, n + 1)).tolist(), self._opts())
+        return self._cache[key]
+
+    def run(self, t_grid: np.ndarray, x0: np.ndarray, z0: np.ndarray, p: np.ndarray, *,
+            progress=None) -> DAEResult:
+        """Integrate from ``(x0, z0)`` (consistent) with parameters ``p``.
+
+        ``progress`` (a :class:`casgla.io.Progress`): a uniform grid is integrated in 20
+        pieces and the simulated time reached is reported after each (IDAS restarts at a
+        piece boundary; the states carry over).
+
+        Raises
+        ------
+        RuntimeError
+            If IDAS fails or returns non-finite states.
+        """
+        t_grid = np.asarray(t_grid, dtype=float)
+        if t_grid.ndim != 1 or t_grid.size < 2 or np.any(np.diff(t_grid) <= 0):
+            raise ValueError("t_grid [s]: need >= 2 strictly increasing times")
+        x0 = np.asarray(x0, dtype=float).ravel()
+        z0 = np.asarray(z0, dtype=float).ravel()
+        m = None if progress is None else _piece(t_grid)
+        if m is None:
+            F = self.integrator(t_grid)
+            try:
+                out = F(x0=x0, z0=z0, p=p)
+            except RuntimeError as exc:
+                raise RuntimeError(f"IDAS failed ({self.name}): {exc}") from exc
+            xf, zf = np.asarray(out["xf"]).T, np.asarray(out["zf"]).T
+            stats = dict(F.stats())
+        else:
+            h = float(t_grid[1] - t_grid[0])
+            xs, zs, stats = [], [], {}
+            x, z = x0, z0
+            for a in range(0, t_grid.size - 1, m):
+                b = min(a + m, t_grid.size - 1)
+                F = self._piece_integrator(b - a, h)
+                try:
+                    out = F(x0=x, z0=z, p=np.concatenate([np.ravel(p), [t_grid[a]]]))
+                except RuntimeError as exc:
+                    raise RuntimeError(f"IDAS failed ({self.name}) after t = {t_grid[a]:.6g} "
+                                       f"s: {exc}") from exc
+                xs.append(np.asarray(out["xf"]).T)
+                zs.append(np.asarray(out["zf"]).T)
+                x, z = xs[-1][-1], zs[-1][-1]
+                for k, v in F.stats().items():
+                    if isinstance(v, int | float) and not isinstance(v, bool):
+                        stats[k] = stats.get(k, 0) + v
+                progress.update(float(t_grid[b]), force=b == t_grid.size - 1)
+            progress.close()
+            xf, zf = np.vstack(xs), np.vstack(zs)
+        if not (np.all(np.isfinite(xf)) and np.all(np.isfinite(zf))):
+            raise RuntimeError(f"IDAS returned non-finite states ({self.name})")
+        return DAEResult(t_grid, np.vstack([x0, xf]), np.vstack([z0, zf]), stats)

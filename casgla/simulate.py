@@ -14,9 +14,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from casgla.dae import integrate_dae
+from casgla.dae import IDAS, wrapped_dae
 from casgla.gust import GustField
 from casgla.model import CoupledModel
+from casgla.outputs import root_moment, root_strains, wing_axes
 from casgla.trim import TrimResult
 
 __all__ = ["WingSimulation", "simulate_wing"]
@@ -37,8 +38,8 @@ class WingSimulation:
     tip_z_trim : float
         Its value at the equilibrium [m].
     root_moment : ndarray (nt,)
-        Root bending moment: body-x component of the root element's section moment
-        [N m], positive tip-up on a right wing.
+        Root bending moment [N m]: the root element's section moment about the root
+        chord axis, positive tip up on either wing (:mod:`casgla.outputs`).
     flap : ndarray (nt, n_surfaces)
         Flap angles [rad].
     gust : ndarray (nt, n_strips)
@@ -66,18 +67,17 @@ class WingSimulation:
 
 
 def root_bending_moment(model: CoupledModel, eps: np.ndarray) -> np.ndarray:
-    """Body-x component of the root element's section moment [N m] from its strains
-    ``eps`` (6, nt): positive when a right wing bends tip-up."""
-    ac = model.aircraft
-    e_root = int(np.flatnonzero((ac.elements == ac.root_node).any(axis=1))[0])
-    m_sec = ac.stiffness[e_root, 3:6, :] @ eps
-    return (ac.frames[e_root] @ m_sec)[0]
+    """Root bending moment [N m] from the root element's strains ``eps`` (6, nt): the
+    section moment about the root chord axis, positive tip up on either wing
+    (:func:`casgla.outputs.root_moment`)."""
+    return root_moment(model.beam, wing_axes(model.aircraft), eps)
 
 
 def simulate_wing(model: CoupledModel, trim: TrimResult, t_grid: np.ndarray, *,
                   gust: GustField | None = None,
                   flap: Callable[[ca.SX], ca.SX] | None = None,
-                  rtol: float, atol: float, max_step: float | None = None) -> WingSimulation:
+                  rtol: float, atol: float, max_step: float | None = None,
+                  progress=None) -> WingSimulation:
     """Integrate the nonlinear coupled wing from the equilibrium ``trim``.
 
     Parameters
@@ -96,54 +96,51 @@ def simulate_wing(model: CoupledModel, trim: TrimResult, t_grid: np.ndarray, *,
         IDAS tolerances.
     max_step : float, optional
         Largest step [s]; default a tenth of the shortest gust or 0.05 s.
+    progress : casgla.io.Progress, optional
+        Reports the simulated time reached (see :func:`casgla.dae.integrate_dae`).
     """
     import time
 
     n, ns = model.n_q, model.n_strips
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", model.n_x)
-    z = ca.SX.sym("z", n)
-    pdum = ca.SX.sym("p", 0)
+    asm = model.assembled
+    lay = asm.layout
+    ts = ca.SX.sym("t")
     if gust is not None:
         if gust.x.shape != (ns,):
             raise ValueError(f"gust: the gust field needs one position per strip ({ns}); "
                              f"build it with x=model.strip_le_x")
-        wg = gust.as_function()(t)
+        wg_sx = gust.as_function()(ts)
     else:
-        wg = ca.SX.zeros(ns)
-    u = ca.DM(trim.u)
+        wg_sx = ca.SX.zeros(ns)
+    u_sx = ca.SX(ca.DM(trim.u))
     if flap is not None:
-        du = flap(t)
+        du = flap(ts)
         if du.shape[0] != model.n_u:
             raise ValueError(f"flap: must return {model.n_u} values [delta, delta_dot, "
                              f"delta_ddot] per surface")
-        u = u + du
-    env = model.beam.env(gravity=trim.gravity)
-    ode, alg = model.dae(x, z, u, wg, trim.params, trim.qr, env)
-    # consistent initial accelerations: alg is affine in z
-    fz = ca.Function("ic", [t, x, z], [alg, ca.jacobian(alg, z)])
+        u_sx = u_sx + du
+    fw = ca.Function("w", [ts], [wg_sx, u_sx])
+    t = ca.MX.sym("t")
+    X, z, p = ca.MX.sym("x", lay.n_x), ca.MX.sym("z", lay.n_z), ca.MX.sym("p", 0)
+    wg, u = fw(t)
+    par = model.par(trim.params, trim.qr, trim.gravity)
+    dae = wrapped_dae(asm, t=t, X=X, z=z, p=p, x=X, u=u, wg=wg, par=ca.DM(par),
+                      name="wing_gust")
     t0 = float(np.asarray(t_grid)[0])
-    r0, M0 = fz(t0, trim.x, np.zeros(n))
-    z0 = np.linalg.solve(np.asarray(M0), -np.asarray(r0).ravel())
-    if max_step is None:
-        max_step = 0.05
+    w0, u0 = (np.asarray(v).ravel() for v in fw(t0))
+    z0 = asm.consistent_z(trim.x, u0, w0, par)
     t1 = time.perf_counter()
-    res = integrate_dae(x, z, pdum, ode, alg, t_grid, trim.x, z0, np.zeros(0), rtol=rtol,
-                        atol=atol, t=t, max_step=max_step)
+    res = IDAS(dae, rtol=rtol, atol=atol, max_step=0.05 if max_step is None else max_step,
+               name="wing_gust").run(np.asarray(t_grid, dtype=float), trim.x, z0, np.zeros(0),
+                                     progress=progress)
     wall = time.perf_counter() - t1
 
     beam = model.beam
-    ac = model.aircraft
-    tip = ac.tip_node()
+    axes = wing_axes(model.aircraft)
+    tip = axes.tip_node
     k = int(np.flatnonzero(beam.dofs.free_nodes == tip)[0])
     tip_z = res.x[:, 6 * k + 2]
-    e_root = int(np.flatnonzero((ac.elements == ac.root_node).any(axis=1))[0])
-    gam, kap = beam.strains.map(res.t.size)(res.x[:, :n].T, trim.qr)
-    eps = np.vstack([np.asarray(gam)[:, e_root:: ac.n_elements],
-                     np.asarray(kap)[:, e_root:: ac.n_elements]])  # (6, nt)
-    root_m = root_bending_moment(model, eps)
-    fw = ca.Function("w", [t], [wg, u])
-    wv = np.array([np.asarray(fw(tt)[0]).ravel() for tt in res.t])
-    uv = np.array([np.asarray(fw(tt)[1]).ravel() for tt in res.t])
+    root_m = root_moment(beam, axes, root_strains(beam, axes, res.x[:, :n], trim.qr))
+    wv, uv = (np.asarray(a).T for a in fw.map(res.t.size)(res.t))
     return WingSimulation(res.t, res.x, tip_z, float(trim.positions[tip, 2]), root_m,
                           uv[:, : model.n_surfaces], wv, wall, res.stats)
