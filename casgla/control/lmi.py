@@ -1,27 +1,35 @@
-"""H∞ output-feedback synthesis by the bounded-real-lemma LMI (cvxpy + CLARABEL / SCS).
+"""H∞ output-feedback synthesis by linear matrix inequalities.
 
-Change of variables of Scherer, Gahinet & Chilali (1997) (equivalently Gahinet & Apkarian
-1994 without elimination): with the closed-loop Lyapunov matrix ``P = [[X, U], [Uᵀ, *]]``,
-``P⁻¹ = [[Y, V], [Vᵀ, *]]`` and the new variables ``Â, B̂, Ĉ, D̂``, the condition
-``||F_l(P, K)||∞ < γ`` for a full-order controller is the LMI ::
+Default (``LMI(formulation="elimination")``): the γ search uses the LMIs of Gahinet &
+Apkarian (1994) with the controller eliminated (variables ``R, S`` and γ only, see
+:mod:`casgla.control._elimination`), the controller is then reconstructed from the
+change-of-variables LMI of Scherer, Gahinet & Chilali (1997) at ``γ_c = (1 + margin) γ_opt``::
 
     [[𝒜 + 𝒜ᵀ, ℬ, 𝒞ᵀ], [ℬᵀ, -γI, 𝒟ᵀ], [𝒞, 𝒟, -γI]] < 0,     [[Y, I], [I, X]] > 0,
     𝒜 = [[A Y + B2 Ĉ, A + B2 D̂ C2], [Â, X A + B̂ C2]],   ℬ = [[B1 + B2 D̂ D21], [X B1 + B̂ D21]],
-    𝒞 = [C1 Y + D12 Ĉ, C1 + D12 D̂ C2],                     𝒟 = D11 + D12 D̂ D21.
+    𝒞 = [C1 Y + D12 Ĉ, C1 + D12 D̂ C2],                     𝒟 = D11 + D12 D̂ D21,
 
-It needs no rank condition on D12 or D21, so it solves the singular problems (e.g. the
-paper's noise-free measurement, D21 = 0) exactly. Steps:
+with the most interior ``X - Y⁻¹`` (max t, ``X - Y⁻¹ ≥ tI``), so that ``U Vᵀ = I - X Y`` is
+well conditioned. Neither needs a rank condition on D12 or D21. Both programs are built as
+sparse cone programs and solved by CLARABEL; if that fails outright the design falls back
+to the change-of-variables formulation through cvxpy (``solver="CVXOPT"`` or ``"SCS"``
+select another solver for the direct programs). Steps:
 
-1. loop shifting for D22 (as in :mod:`casgla.control.riccati`); diagonal state balancing;
-   u and y rescaled to unit-norm columns of ``[B2; D12]`` and rows of ``[C2, D21]``; z
-   scaled by a scalar so that the optimal γ is O(1) (a first solve estimates it);
-2. minimise γ (the reported ``gamma_optimal``);
-3. at ``γ_c = (1 + margin) γ_opt`` (the reported γ) re-solve for the most interior
-   ``X - Y⁻¹`` (maximise t with ``[[Y, I], [I, X - tI]] ≥ 0``, ``X, Y ≤ κ I``) so that the
-   reconstruction ``U Vᵀ = I - X Y`` is well conditioned;
-4. reconstruct ``A_K, B_K, C_K, D_K`` and undo the scalings.
+1. the Riccati route (ε-continuation where singular) gives a verified γ: it scales ``z``
+   by ``1/γ_ric`` (so the scaled optimum is ≈ 1) and is the cross-check of step 3;
+2. loop shifting for D22; diagonal state balancing; u and y rescaled to unit-norm columns
+   of ``[B2; D12]`` and rows of ``[C2, D21]``;
+3. min γ; while it is not within 0.1 % of the cross-check, up to three more passes in the
+   coordinates that balance the previous certificate (``TᵀST = T⁻¹RT⁻ᵀ``), then the
+   change-of-variables formulation (cvxpy); ``diagnostics["optimal"]`` says whether the
+   optimum was confirmed (a ``UserWarning`` if not);
+4. reconstruction, self-check (stable loop, norm ≤ γ_c (1 + 1e-4)), retried at 10× and 100×
+   the margin; the reported γ is the controller's own verified norm;
+5. a vanishing infimum (the cross-check finds γ(ε) → 0) is reported: ``gamma_optimal = 0``,
+   ``diagnostics["infimum_zero"]``.
 
-The cvxpy status is checked: an infeasible problem raises, an inaccurate one warns.
+``LMI(formulation="sgc")`` is the earlier method (cvxpy): two passes of the change of
+variables for min γ, the same reconstruction.
 """
 
 from __future__ import annotations
@@ -34,12 +42,16 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 
-from casgla.control.norms import hinf_norm
+from casgla.control._elimination import elimination_program, sgc_interior_program
+from casgla.control._sdp import INACCURATE, SOLVED, solve_clarabel, solve_cvxopt, solve_scs
+from casgla.control._threads import dense_threads
+from casgla.control.norms import hinf_norm, lft_matrices, stability_threshold
 from casgla.control.plant import GeneralisedPlant, PlantBlocks
 from casgla.control.scaling import balance_states, check_stabilisable, loop_stable
 from casgla.control.types import RawDesign, SynthesisError
 
-_SOLVERS = ("CLARABEL", "SCS")
+_SOLVERS = ("CLARABEL", "CVXOPT", "SCS")
+CERT_FLOOR = 1e-3
 
 
 @dataclass(frozen=True)
@@ -66,6 +78,9 @@ class Scaled:
 
 def scale_plant(b0: PlantBlocks, sz: float = 1.0, sw: float = 1.0) -> Scaled:
     """Balance states, normalise u and y, scale z by 1/sz and w by 1/sw; drop D22.
+
+    The elimination design passes ``sz`` = the cross-check's γ; the ``"sgc"`` formulation
+    and the constrained design leave z unscaled (``sz = 1``).
 
     Scaling z by ``1/sz`` and w by ``1/sw`` maps γ to ``γ/(sz sw)`` and the LMI variables
     to ``X·sw/sz`` and ``Y·sz/sw``.
@@ -235,9 +250,11 @@ class LMI:
     Parameters
     ----------
     solver : str
-        cvxpy SDP solver, ``"CLARABEL"`` (default) or ``"SCS"``.
+        SDP solver, ``"CLARABEL"`` (default), ``"CVXOPT"`` or ``"SCS"`` (the ``"sgc"``
+        formulation: CLARABEL or SCS through cvxpy).
     fallback : str or None
-        Solver tried if the first fails (default ``"SCS"``).
+        Solver tried if the first fails outright (then SCS with a small budget); default
+        ``None``: a failed direct program falls back to the ``"sgc"`` formulation.
     margin : float
         Controller built at ``(1 + margin) γ_opt`` (the reported γ); in [1e-6, 0.01].
         Default 2e-4. If the reconstruction is numerically poor (``X - Y⁻¹`` not
@@ -252,14 +269,21 @@ class LMI:
     time_limit : float or None
         Wall-time budget of the whole design [s] (passed to the solvers as their time
         limits); exceeding it raises :class:`SynthesisError`. Default: none.
+    formulation : str
+        ``"elimination"`` (default, see the module docstring) or ``"sgc"``.
+    cross_check : bool
+        Run the Riccati route first (scale estimate, optimality cross-check, vanishing
+        infimum); default True.
     """
 
     solver: str = "CLARABEL"
-    fallback: str | None = "SCS"
+    fallback: str | None = None
     margin: float = 2e-4
     kappa: float = 1e6
     eps: float = 1e-9
     time_limit: float | None = None
+    formulation: str = "elimination"
+    cross_check: bool = True
     method: str = "lmi"
     # deadline of the design in progress (one cell, set by design())
     _deadline: list = field(default_factory=lambda: [None], init=False, repr=False,
@@ -277,6 +301,9 @@ class LMI:
             raise ValueError(f"eps [-]: must be >= 0, got {self.eps}")
         if self.time_limit is not None and not (self.time_limit > 0):
             raise ValueError(f"time_limit [s]: must be > 0, got {self.time_limit}")
+        if self.formulation not in ("elimination", "sgc"):
+            raise ValueError(f"formulation: must be 'elimination' or 'sgc', got "
+                             f"{self.formulation!r}")
 
     def _attempts(self, *, final: bool = False):
         # A smaller static regularisation than CLARABEL's default (1e-8) keeps digits on
@@ -296,10 +323,344 @@ class LMI:
 
     def design(self, plant: GeneralisedPlant) -> RawDesign:
         """Solve the LMI synthesis for ``plant``; raises SynthesisError / ValueError."""
+        # one deadline for the whole design, fallbacks included
+        self._deadline[0] = None if self.time_limit is None else \
+            time.perf_counter() + self.time_limit
+        with dense_threads(plant.n_states):
+            if self.formulation == "sgc":
+                return self._design_sgc(plant)
+            return self._design_elimination(plant)
+
+    # -- elimination (default) --------------------------------------------------------
+    def _run(self, prog, c, what: str, *, final: bool = False, solver: str | None = None
+             ) -> tuple[np.ndarray, dict]:
+        """Solve a direct program with the solver, then the fallback; raise on failure."""
+        first = self.solver if solver is None else solver
+        order = [first] + ([self.fallback] if self.fallback not in (None, first) else [])
+        if "SCS" not in order and self.fallback is not None:
+            order.append("SCS")  # first order: the last resort, with a small budget
+        tried, kept = [], None
+        for s in order:
+            left = None
+            if self._deadline[0] is not None:
+                left = self._deadline[0] - time.perf_counter()
+                if left <= 0:
+                    tried.append((s, "time limit reached before the solve"))
+                    break
+            try:
+                if s == "CLARABEL":
+                    sol = solve_clarabel(prog, c, time_limit=left)
+                elif s == "CVXOPT":
+                    sol = solve_cvxopt(prog, c, time_limit=left)
+                else:
+                    sol = solve_scs(prog, c, time_limit=left, max_iters=3000)
+            except Exception as exc:  # a solver crash is a failed attempt, not a result
+                tried.append((s, f"solver error: {type(exc).__name__}: {exc}"))
+                continue
+            tried.append((s, sol.status))
+            info = {"solver": s, "status": sol.status, "tried": list(tried),
+                    "solve_time": sol.solve_time, "iterations": sol.iterations}
+            if sol.status in SOLVED:
+                return sol.x, info
+            if sol.status in INACCURATE and np.all(np.isfinite(sol.x)) and kept is None:
+                kept = (sol.x, info)
+            if "Infeasible" in sol.status or "infeasible" in sol.status:
+                raise SynthesisError(f"{what}: LMI infeasible ({s}: {sol.status})",
+                                     {"tried": tried})
+            if sol.status in INACCURATE and np.all(np.isfinite(sol.x)) and s != "SCS":
+                # reduced accuracy (CLARABEL's AlmostSolved): kept, since every result is
+                # checked (γ against the cross-check, the controller on its closed loop);
+                # the slower fallback is only for a solve that failed outright
+                info["inaccurate"] = True
+                return sol.x, info
+        if kept is not None:
+            x, info = kept
+            info["tried"] = tried
+            info["inaccurate"] = True
+            return x, info
+        raise SynthesisError(f"{what}: no solver succeeded: {tried}", {"tried": tried})
+
+    def _first_pass(self, sc: Scaled, cert, diag):
+        """min γ in the coordinates balancing the Riccati certificate, else the balanced
+        ones, else (a failed CLARABEL solve) with CVXOPT; returns the pass's coordinates.
+
+        The eliminated variables at the optimum are ``R ∝ X∞⁻¹``, ``S ∝ Y∞⁻¹``: the
+        coordinates with ``TᵀX∞T = T⁻¹Y∞T⁻ᵀ`` diagonal balance them before the first
+        solve, which is what the later passes otherwise do from a previous certificate.
+        """
+        tries = []
+        if cert is not None:
+            try:
+                X, Y = cert
+                Xb = X * np.outer(sc.t, sc.t)          # x = diag(t) x_b
+                Yb = Y / np.outer(sc.t, sc.t)
+                # floor the spectra: a (nearly) singular X∞ or Y∞ (modes that z does not
+                # see or w does not excite) would give arbitrarily stretched coordinates
+                Xb = Xb + CERT_FLOOR * np.linalg.norm(Xb, 2) * np.eye(len(Xb))
+                Yb = Yb + CERT_FLOOR * np.linalg.norm(Yb, 2) * np.eye(len(Yb))
+                if np.all(np.isfinite(Xb)) and np.all(np.isfinite(Yb)):
+                    tries.append(("riccati", transform_states(sc, contragredient(Xb, Yb))))
+            except np.linalg.LinAlgError:
+                pass
+        tries.append(("balanced", sc))
+        errors = []
+        for solver in (None, "CVXOPT"):
+            for label, s in tries:
+                try:
+                    g, R, S, info = self._elim_min(s, solver=solver)
+                except SynthesisError as exc:
+                    if "infeasible" in str(exc):
+                        raise
+                    errors.append(f"{label} ({solver or self.solver}): {exc}")
+                    continue
+                info["coordinates"] = label
+                if errors:
+                    info["failed_first"] = errors
+                return s, g, R, S, info
+            if self.solver == "CVXOPT" or self.fallback == "CVXOPT":
+                break
+        raise SynthesisError(f"lmi (min γ): {'; '.join(errors)[-400:]}", {"tried": errors})
+
+    def _elim_min(self, sc: Scaled, solver: str | None = None):
+        prog, c, R, S, g = elimination_program(sc.b, gamma=None, kappa=self.kappa,
+                                               eps=self.eps, interior=False)
+        x, info = self._run(prog, c, "lmi (min γ)", solver=solver)
+        gs = float(x[g.offset])
+        info["gamma_scaled"] = gs
+        Rv, Sv = R.value(x), S.value(x)
+        info["kappa_active"] = bool(max(np.linalg.eigvalsh(Rv)[-1], np.linalg.eigvalsh(Sv)[-1])
+                                    >= 0.99 * self.kappa)
+        return gs, Rv, Sv, info
+
+    def _elim_controller(self, sc: Scaled, g_c: float, bound: float):
+        """Controller variables at γ_c: the SGC LMI's most interior ``X - Y⁻¹``."""
+        prog, c, v = sgc_interior_program(sc.b, g_c, bound, self.eps)
+        x, info = self._run(prog, c, "lmi (reconstruction)", final=True)
+        info["t"] = float(x[v[6].offset])
+        if not info["t"] > 0 and info["solver"] == "CLARABEL":
+            # CLARABEL can stop at a wrong point of this program when the certificate
+            # spans many decades (it reports Solved with t < 0 where CVXOPT finds t > 0)
+            try:
+                x2, info2 = self._run(prog, c, "lmi (reconstruction)", final=True,
+                                      solver="CVXOPT")
+            except SynthesisError:
+                pass
+            else:
+                info2["t"] = float(x2[v[6].offset])
+                info2["clarabel_t"] = info["t"]
+                if info2["t"] > info["t"]:
+                    x, info = x2, info2
+        if not info["t"] > 0:
+            raise SynthesisError(f"lmi (reconstruction): no interior point at γ_c "
+                                 f"(t = {info['t']:.3e})", info)
+        X_, Y_ = v[0].value(x), v[1].value(x)
+        return (0.5 * (X_ + X_.T), 0.5 * (Y_ + Y_.T)) + tuple(w.value(x) for w in v[2:6]), \
+            info
+
+    def _design_elimination(self, plant: GeneralisedPlant) -> RawDesign:
         b0 = plant.blocks()
         check_stabilisable(b0)
         t0 = time.perf_counter()
-        self._deadline[0] = None if self.time_limit is None else t0 + self.time_limit
+        diag: dict[str, Any] = {"formulation": "elimination"}
+        ric = _riccati_cross_check(plant, b0) if self.cross_check else None
+        cert = None
+        if ric is not None:
+            cert = ric.pop("certificate", None)
+            diag["cross_check"] = dict(ric)
+        # z scaled by the Riccati estimate so that the scaled optimum is O(1)
+        sz = ric["gamma_verified"] if ric is not None and ric.get("gamma_verified", 0) > 0 \
+            and np.isfinite(ric["gamma_verified"]) else 1.0
+        sc1 = sc_bal = scale_plant(b0, sz=sz)
+        factor = sc1.gamma_factor
+        try:
+            sc1, g1, R1, S1, info1 = self._first_pass(sc1, cert, diag)
+        except SynthesisError as exc:
+            # the direct program failed numerically: the change-of-variables formulation
+            # (cvxpy) is the fallback, with the same cross-check
+            return self._sgc_fallback(plant, ric, f"failed: {exc}", t0)
+        diag["pass1"] = info1
+        passes = [(bool(info1.get("inaccurate")), g1, 1, sc1, R1, S1)]
+        ref = ric.get("gamma_verified") if ric is not None else None
+        if ric is not None and ric.get("infimum_zero"):
+            ref = None  # an upper bound that only says "smaller is possible"
+        # further passes, each in the coordinates balancing the previous certificate
+        # (TᵀST = T⁻¹RT⁻ᵀ diagonal), while the optimum is not confirmed to 0.1 %
+        sc, Rp, Sp = sc1, R1, S1
+        for k in range(2, 5):
+            best = min(p[1] for p in passes)
+            if ref is not None and np.isfinite(ref) and best * factor <= ref * (1 + 1e-3):
+                break  # confirmed by the cross-check (an inaccurate pass included: the
+                #        controller is verified against the same reference below)
+            if (ref is None or not np.isfinite(ref)) and k > 2:
+                break
+            try:
+                sc = transform_states(sc, contragredient(Sp, Rp))
+                gk, Rp, Sp, infok = self._elim_min(sc)
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                diag[f"pass{k}"] = f"failed: {exc}"
+                break
+            diag[f"pass{k}"] = infok
+            passes.append((bool(infok.get("inaccurate")), gk, k, sc, Rp, Sp))
+        passes.sort(key=lambda p: (p[0], p[1]))
+        g_s = passes[0][1]
+        g_opt = g_s * factor
+        margin, log, done = self.margin, [], None
+        # a vanishing infimum (κ bound active, or the cross-check says so): the controller
+        # may be built well above the κ-limited γ, any γ > 0 being feasible
+        vanishing = bool(passes[0][1] is not None and (
+            diag["pass1"].get("kappa_active") or (ric is not None and ric.get("infimum_zero"))))
+        margins = [margin, min(10.0 * margin, 0.05), min(100.0 * margin, 0.05)]
+        if vanishing:
+            # in the scaled units 1 is the cross-check's verified γ (or the plant's own
+            # scale): aim at that, then at 2x and 10x it
+            margins += [max(k / max(g_s, 1e-300) - 1.0, margin) for k in (1.0, 2.0, 10.0)]
+        def attempt(cands, g_s):
+            for margin in margins:
+                g_c = (1.0 + margin) * g_s
+                for _, _, k, sc, Rs, Ss in cands:
+                    try:
+                        # coordinates balancing this pass's own certificate (TᵀST =
+                        # T⁻¹RT⁻ᵀ): X and Y of the reconstruction are then of one scale,
+                        # which the interior-point solver needs to get t right
+                        Tb = contragredient(Ss, Rs)
+                        sc = transform_states(sc, Tb)
+                        Ti = np.linalg.inv(Tb)
+                        Rs, Ss = Ti @ Rs @ Ti.T, Tb.T @ Ss @ Tb
+                    except np.linalg.LinAlgError:
+                        pass
+                    bound = 10.0 * max(np.linalg.norm(Rs, 2), np.linalg.norm(Ss, 2), 1.0)
+                    try:
+                        vars_, info_c = self._elim_controller(sc, g_c, bound)
+                        Ak, Bk, Ck, Dk, cond = reconstruct(sc.b, *vars_)
+                        K = unscale(sc, Ak, Bk, Ck, Dk)
+                    except (SynthesisError, np.linalg.LinAlgError) as exc:
+                        log.append(f"pass {k}, margin {margin:g}: {exc}")
+                        continue
+                    ok, why, g_a = _self_check(b0, *K, g_c * factor)
+                    if ok:
+                        return k, info_c, cond, g_a, K, margin, g_c
+                    log.append(f"pass {k}, margin {margin:g}: t = {info_c['t']:.3e}, {why}")
+            return None
+
+        done = attempt(passes, g_s)
+        if done is None and diag["pass1"].get("coordinates") == "riccati":
+            # the certificate's coordinates can mislead the solver (an optimum below the
+            # true one, no interior point above it): one more pass in plain coordinates
+            try:
+                gb, Rb, Sb, infob = self._elim_min(sc_bal)
+                diag["pass_balanced"] = infob
+                bal = [(bool(infob.get("inaccurate")), gb, "balanced", sc_bal, Rb, Sb)]
+                done = attempt(bal, gb)
+                if done is not None:
+                    passes, g_s = bal, gb
+                    g_opt = gb * factor
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                diag["pass_balanced"] = f"failed: {exc}"
+        if done is None:
+            diag["reconstruction_log"] = log
+            try:
+                return self._sgc_fallback(plant, ric, {"reconstruction_log": log[-6:]}, t0)
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                log.append(f"sgc fallback: {exc}")
+            note = ""
+            if ric is not None and ric.get("infimum_zero"):
+                diag["infimum_zero"] = True
+                note = (f" — {ric.get('infimum_note')}; the Riccati route's controller "
+                        f"(verified γ = {ric.get('gamma_verified'):.4g}) is the usable design")
+            raise SynthesisError(f"lmi: controller reconstruction failed{note}: {log[-3:]}",
+                                 diag)
+        k, info_c, cond, g_a, (Ak, Bk, Ck, Dk), margin, g_c = done
+        diag.update({"reconstruction": info_c, "reconstruction_log": log,
+                     "reconstruction_pass": k, "cond_I_minus_XY": cond, "margin_used": margin,
+                     "gamma_certified": g_c * factor, "gamma_lmi_optimum": g_opt})
+        # γ_opt from the SDP bounds γ* from above only up to the solver's accuracy; the
+        # controller's verified norm is an upper bound too, the best of them is reported
+        gamma_opt = min(g_opt, g_a)
+        diag["optimal"] = True
+        if ref is not None and np.isfinite(ref) and gamma_opt > ref * (1.0 + 1e-3):
+            diag["optimal"] = False
+            msg = (f"lmi: the LMI optimum {gamma_opt:.6g} is {gamma_opt / ref - 1:.2%} above "
+                   f"the Riccati route's verified {ref:.6g}: not optimal to 0.1 %")
+            diag["optimality_note"] = msg
+        if passes[0][0] and (ref is None or not np.isfinite(ref)):
+            # an inaccurate solve confirms nothing by itself (with the cross-check, its γ
+            # and its controller's verified norm are compared with the Riccati route's)
+            diag["optimal"] = False
+        if ref is not None and np.isfinite(ref) and g_a > ref * (1.0 + 1e-3):
+            # the optimum may be confirmed while the controller built near it is not
+            # (reconstruction at a larger margin): say so
+            diag["optimal"] = False
+            diag["optimality_note"] = (
+                f"lmi: the controller's verified norm {g_a:.6g} is {g_a / ref - 1:.2%} above "
+                f"the Riccati route's verified {ref:.6g} (LMI optimum {gamma_opt:.6g}, "
+                f"reconstructed at margin {margin:g}): not optimal to 0.1 %")
+        if ric is not None and ric.get("infimum_zero"):
+            diag["infimum_zero"] = True
+            diag["infimum_note"] = ric.get("infimum_note")
+            gamma_opt = 0.0
+            diag["optimal"] = True  # nothing attains the infimum; γ is the controller's
+        if not diag["optimal"] and ref is not None:
+            # the elimination did not confirm the optimum: the change-of-variables
+            # formulation (more variables, other conditioning) is tried, the better kept
+            try:
+                alt = self._design_sgc(plant)
+            except (SynthesisError, np.linalg.LinAlgError) as exc:
+                diag["sgc_fallback"] = f"failed: {exc}"
+            else:
+                diag["sgc_fallback"] = {"gamma_optimal": alt.gamma_optimal,
+                                        "gamma": alt.gamma}
+                if alt.gamma < g_a:
+                    d2 = dict(alt.diagnostics)
+                    d2.update({"formulation": "sgc (fallback)", "cross_check": dict(ric),
+                               "elimination": {k: diag.get(k) for k in ("pass1", "pass2")},
+                               "optimal": bool(alt.gamma <= ref * (1 + 1e-3))})
+                    if not d2["optimal"]:
+                        d2["optimality_note"] = (
+                            f"lmi (sgc fallback): the controller's verified norm "
+                            f"{alt.gamma:.6g} is {alt.gamma / ref - 1:.2%} above the Riccati "
+                            f"route's verified {ref:.6g}: not optimal to 0.1 %")
+                    d2["solve_time"] = time.perf_counter() - t0
+                    if not d2["optimal"]:
+                        warnings.warn(d2["optimality_note"], UserWarning, stacklevel=3)
+                    return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2,
+                                     gamma_optimal=alt.gamma_optimal)
+        diag["solve_time"] = time.perf_counter() - t0
+        if not diag["optimal"]:
+            warnings.warn(diag.get("optimality_note") or "lmi: inaccurate solve, the optimum "
+                          "is not confirmed", UserWarning, stacklevel=3)
+        return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag, gamma_optimal=float(gamma_opt),
+                         certificate=cert)
+
+    def _sgc_fallback(self, plant, ric, why, t0) -> RawDesign:
+        """The change-of-variables design when the elimination route failed (``why``)."""
+        alt = self._design_sgc(plant)
+        d2 = dict(alt.diagnostics)
+        d2.update({"formulation": "sgc (fallback)", "elimination": why,
+                   "cross_check": dict(ric) if ric is not None else None})
+        ref = ric.get("gamma_verified") if ric is not None else None
+        if ric is not None and ric.get("infimum_zero"):
+            d2.update({"infimum_zero": True, "infimum_note": ric.get("infimum_note"),
+                       "optimal": True})
+            d2["solve_time"] = time.perf_counter() - t0
+            return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2, gamma_optimal=0.0)
+        # judged, as for the elimination, by the controller's own verified norm
+        d2["optimal"] = bool(ref is None or not np.isfinite(ref) or
+                             alt.gamma <= ref * (1 + 1e-3))
+        if not d2["optimal"]:
+            d2["optimality_note"] = (f"lmi (sgc fallback): the controller's verified norm "
+                                     f"{alt.gamma:.6g} is {alt.gamma / ref - 1:.2%} above the "
+                                     f"Riccati route's verified {ref:.6g} (LMI optimum "
+                                     f"{alt.gamma_optimal:.6g}): not optimal to 0.1 %")
+            warnings.warn(d2["optimality_note"], UserWarning, stacklevel=4)
+        d2["solve_time"] = time.perf_counter() - t0
+        return RawDesign(alt.Ak, alt.Bk, alt.Ck, alt.Dk, alt.gamma, d2,
+                         gamma_optimal=alt.gamma_optimal)
+
+    # -- change of variables of Scherer, Gahinet & Chilali (cvxpy), kept for comparison --
+    def _design_sgc(self, plant: GeneralisedPlant) -> RawDesign:
+        b0 = plant.blocks()
+        check_stabilisable(b0)
+        t0 = time.perf_counter()
         diag: dict[str, Any] = {}
         # pass 1 on the balanced plant; pass 2 in the state coordinates that balance its
         # X and Y (contragredient transform, TᵀXT = T⁻¹YT⁻ᵀ diagonal), which often gains
@@ -333,7 +694,7 @@ class LMI:
                 except (SynthesisError, np.linalg.LinAlgError) as exc:
                     log.append(f"pass {k}, margin {margin:g}: {exc}")
                     continue
-                ok, why = _self_check(b0, Ak, Bk, Ck, Dk, g_c * factor)
+                ok, why, g_a = _self_check(b0, Ak, Bk, Ck, Dk, g_c * factor)
                 if ok:
                     break
                 log.append(f"pass {k}, margin {margin:g}: t = {info_c['t']:.3e}, {why}")
@@ -347,7 +708,9 @@ class LMI:
         diag.update({"reconstruction": info_c, "reconstruction_log": log,
                      "reconstruction_pass": k, "cond_I_minus_XY": cond, "margin_used": margin,
                      "solve_time": time.perf_counter() - t0})
-        return RawDesign(Ak, Bk, Ck, Dk, float(g_c * factor), diag, gamma_optimal=float(g_opt))
+        diag["gamma_certified"] = float(g_c * factor)
+        return RawDesign(Ak, Bk, Ck, Dk, float(g_a), diag,
+                         gamma_optimal=float(min(g_opt, g_a)))
 
     def _min_gamma(self, sc: Scaled, kappa: float):
         b = sc.b
@@ -381,21 +744,46 @@ class LMI:
         return (X_, Y_) + vals[2:], info
 
 
-def _self_check(b: PlantBlocks, Ak, Bk, Ck, Dk, gamma: float) -> tuple[bool, str]:
-    """Stable loop with ``||F_l||∞ <= γ (1 + 1e-4)``? (the full verification follows)."""
+def _self_check(b: PlantBlocks, Ak, Bk, Ck, Dk, gamma: float) -> tuple[bool, str, float]:
+    """Stable loop with ``||F_l||∞ <= γ (1 + 1e-4)``? Returns (ok, why, norm)."""
     if not loop_stable(b, Ak, Bk, Ck, Dk):
-        return False, "loop not stable"
-    ny, nu = b.D22.shape
-    S = np.linalg.solve(np.eye(ny) - b.D22 @ Dk, np.eye(ny))
-    Cku = np.linalg.solve(np.eye(nu) - Dk @ b.D22, Ck)
-    A = np.block([[b.A + b.B2 @ Dk @ S @ b.C2, b.B2 @ Cku],
-                  [Bk @ S @ b.C2, Ak + Bk @ S @ b.D22 @ Ck]])
-    B = np.vstack([b.B1 + b.B2 @ Dk @ S @ b.D21, Bk @ S @ b.D21])
-    C = np.hstack([b.C1 + b.D12 @ Dk @ S @ b.C2, b.D12 @ Cku])
-    D = b.D11 + b.D12 @ Dk @ S @ b.D21
+        return False, "loop not stable", np.inf
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        g = hinf_norm((A, B, C, D), rtol=1e-6).value
+        r = hinf_norm(lft_matrices(b, Ak, Bk, Ck, Dk), rtol=1e-7,
+                      stability_threshold=stability_threshold(b.A))
+    if not r.stable:
+        return False, "loop not verifiably stable", np.inf
+    g = r.value
     if g > gamma * (1.0 + 1e-4):
-        return False, f"norm {g:.8g} > γ_c {gamma:.8g}"
-    return True, ""
+        return False, f"norm {g:.8g} > γ_c {gamma:.8g}", g
+    return True, "", g
+
+
+def _riccati_cross_check(plant: GeneralisedPlant, b: PlantBlocks) -> dict[str, Any] | None:
+    """The Riccati route's verified norm on ``plant`` (ε-continuation if singular)."""
+    from casgla.control.riccati import Riccati
+
+    t0 = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            raw = Riccati().design(plant)
+    except (SynthesisError, ValueError, np.linalg.LinAlgError) as exc:
+        return {"method": "riccati", "error": str(exc)[:300],
+                "time": time.perf_counter() - t0}
+    K = (raw.Ak, raw.Bk, raw.Ck, raw.Dk)
+    g = np.inf
+    if loop_stable(b, *K):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            g = float(hinf_norm(lft_matrices(b, *K), rtol=1e-7).value)
+    out = {"method": "riccati", "gamma_verified": g, "time": time.perf_counter() - t0,
+           "certificate": raw.certificate,
+           "continuation": "continuation" in raw.diagnostics,
+           "infimum_zero": bool(raw.diagnostics.get("infimum_zero", False))}
+    if raw.diagnostics.get("infimum_note"):
+        out["infimum_note"] = raw.diagnostics["infimum_note"]
+    if "continuation" not in raw.diagnostics:
+        out["gamma_lower"] = raw.diagnostics.get("gamma_lower")
+    return out
