@@ -59,6 +59,10 @@ def _flight_args(p: argparse.ArgumentParser, *, speed: bool = True) -> None:
     p.add_argument("--no-drag", action="store_true",
                    help="leave out the profile drag (its preload couples bending and "
                         "torsion; classical linear flutter analyses omit it)")
+    p.add_argument("--lift-axis", choices=("wind", "normal"), default="wind",
+                   help="circulatory lift normal to the local relative wind with the drag "
+                        "along it (default, as in free flight), or along the chord normal "
+                        "with the drag along the chord")
     p.add_argument("--json", type=Path, metavar="OUT", help="write the results to this file")
     p.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
 
@@ -67,7 +71,8 @@ def _model(args):
     from casgla.model import build_coupled
 
     aircraft = load_aircraft(args.model)
-    return aircraft, build_coupled(aircraft, profile_drag=not args.no_drag)
+    return aircraft, build_coupled(aircraft, profile_drag=not args.no_drag,
+                                   lift_axis=args.lift_axis)
 
 
 def _trim(model, args, speed):
@@ -116,7 +121,8 @@ def cmd_trim_static(args: argparse.Namespace) -> int:
     if args.json is not None:
         rec = {"command": "trim-static", "model": args.model, "speed": args.speed,
                "rho": args.rho, "aoa_deg": args.aoa, "gravity": args.gravity,
-               "profile_drag": not args.no_drag, "tip_displacement": tip,
+               "profile_drag": not args.no_drag, "lift_axis": args.lift_axis,
+               "tip_displacement": tip,
                "tip_twist_deg": twist, "root_bending_moment": root_m,
                "positions": tr.positions,
                "rotations": tr.rotations, "iterations": tr.iterations,
@@ -188,7 +194,8 @@ def cmd_flutter(args: argparse.Namespace) -> int:
         print(f"  {U:7.3f}   {lam.real: .4f} {lam.imag:+.4f}j   {tz: .4f}")
     if args.json is not None:
         rec = {"command": "flutter", "model": args.model, "rho": args.rho,
-               "aoa_deg": args.aoa, "profile_drag": not args.no_drag, **res.to_dict()}
+               "aoa_deg": args.aoa, "profile_drag": not args.no_drag,
+               "lift_axis": args.lift_axis, **res.to_dict()}
         print(f"wrote {write_json(args.json, rec, force=args.force)}")
     return 0
 
@@ -265,7 +272,8 @@ def cmd_gust(args: argparse.Namespace) -> int:
     _warn(warnings)
     if args.json is not None:
         rec = {"command": "gust", "model": args.model, "speed": args.speed, "rho": args.rho,
-               "aoa_deg": args.aoa, "t": sim.t, "tip_z": sim.tip_z,
+               "aoa_deg": args.aoa, "profile_drag": not args.no_drag,
+               "lift_axis": args.lift_axis, "t": sim.t, "tip_z": sim.tip_z,
                "root_moment": sim.root_moment, "gust_root_strip": sim.gust[:, 0],
                "wall_time": sim.wall_time, "stability": stab.as_dict(),
                "growth": [g.as_dict() for g in growth], "strip_incidence": inc.as_dict(),

@@ -34,7 +34,7 @@ import numpy as np
 from casgla.aircraft import Aircraft
 from casgla.assembly import AssembledDAE, assemble, strip_table
 from casgla.beam.model import BeamModel, build_beam
-from casgla.kernels import N_AERO, N_STRIP
+from casgla.kernels import LIFT_AXES, N_AERO, N_STRIP
 
 __all__ = ["CoupledModel", "build_coupled", "N_AERO", "N_STRIP", "strip_table"]
 
@@ -133,7 +133,7 @@ def _par_sym(asm: AssembledDAE, p, qr, g):
     return ca.vertcat(qr, p[1], g, p[0] * ca.cos(p[2]), 0, p[0] * ca.sin(p[2]), 0)
 
 
-def build_coupled(aircraft: Aircraft, *, profile_drag: bool = True, lift_axis: str = "normal",
+def build_coupled(aircraft: Aircraft, *, profile_drag: bool = True, lift_axis: str = "wind",
                   use_c: bool | None = None) -> CoupledModel:
     """Build the coupled aeroelastic model of a clamped aircraft definition.
 
@@ -148,11 +148,16 @@ def build_coupled(aircraft: Aircraft, *, profile_drag: bool = True, lift_axis: s
         ``profile_drag=False``.
     lift_axis : {"wind", "normal"}
         Direction of the circulatory lift (:func:`casgla.kernels.strip_kernel`): normal to
-        the local relative wind (default, as in free flight) or to the chord.
+        the local relative wind with the profile drag along it (default, the same as
+        :func:`casgla.flight.model.build_free_flight`), or along the chord normal with the
+        drag along the chord (no leading-edge suction; the default before both families
+        shared one strip kernel, kept for comparison).
     use_c : bool, optional
         Compiled kernels for the assembled residual and Jacobian (default: yes when a C
         compiler works, :func:`casgla.assembly.assemble`).
     """
+    if lift_axis not in LIFT_AXES:
+        raise ValueError(f"lift_axis: must be one of {LIFT_AXES}, got {lift_axis!r}")
     if aircraft.aero is None:
         raise ValueError(f"model {aircraft.name!r} has no aerodynamic strips ([beams.aero])")
     beam = build_beam(aircraft, expand=False)

@@ -101,6 +101,10 @@ def simulate_wing(model: CoupledModel, trim: TrimResult, t_grid: np.ndarray, *,
     """
     import time
 
+    if trim.forces is not None and np.any(trim.forces):
+        raise ValueError("trim: an equilibrium under applied nodal forces "
+                         "(static_equilibrium(forces=...)) cannot start a simulation, whose "
+                         "DAE has no applied loads; it would leave the equilibrium at t = 0")
     n, ns = model.n_q, model.n_strips
     asm = model.assembled
     lay = asm.layout

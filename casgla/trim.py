@@ -47,6 +47,8 @@ class TrimResult:
     residual_norm : float
     iterations : int
     history : tuple of float
+    forces : ndarray, shape (n_nodes, 3), or None
+        Dead nodal forces applied [N] (``static_equilibrium(forces=...)``), or None.
     """
 
     x: np.ndarray
@@ -59,6 +61,7 @@ class TrimResult:
     residual_norm: float
     iterations: int
     history: tuple[float, ...] = field(default_factory=tuple)
+    forces: np.ndarray | None = None
 
     def tip_displacement(self, model: CoupledModel, node: int | None = None) -> np.ndarray:
         """Displacement of ``node`` (default: tip of the first beam) [m], shape (3,)."""
@@ -107,7 +110,8 @@ _CACHE: dict[int, _EquilibriumFunctions] = {}
 def static_equilibrium(model: CoupledModel, *, speed: float, rho: float, aoa: float = 0.0,
                        gravity: bool | float = False, flap: np.ndarray | None = None,
                        steps: int = 1, tol: float = 1e-9, max_iter: int = 40,
-                       start: TrimResult | None = None) -> TrimResult:
+                       start: TrimResult | None = None,
+                       forces: np.ndarray | None = None) -> TrimResult:
     """Nonlinear static aeroelastic equilibrium of a clamped wing.
 
     Parameters
@@ -129,6 +133,12 @@ def static_equilibrium(model: CoupledModel, *, speed: float, rho: float, aoa: fl
         Relative residual tolerance (scaled by the largest aerodynamic/weight load).
     start : TrimResult, optional
         Initial guess.
+    forces : ndarray, shape (n_nodes, 3), optional
+        Dead nodal forces in body axes [N] (e.g. a tip load that sets the static
+        deflection, as in flutter-vs-deflection studies). Fixed in magnitude and direction,
+        they add nothing to the Jacobian, so :func:`casgla.linearise.linearise` about the
+        result is exact. A force on the clamped node goes into the support. Scaled with the
+        continuation steps like the dynamic pressure.
 
     Raises
     ------
@@ -148,6 +158,16 @@ def static_equilibrium(model: CoupledModel, *, speed: float, rho: float, aoa: fl
     g = 9.80665 if gravity is True else float(gravity or 0.0)
     env = beam.env(gravity=g)
     u = np.zeros(model.n_u)
+    f_q = np.zeros(n)
+    if forces is not None:
+        forces = np.asarray(forces, dtype=float)
+        nn = model.aircraft.n_nodes
+        if forces.shape != (nn, 3) or not np.all(np.isfinite(forces)):
+            raise ValueError(f"forces: expected finite dead nodal forces of shape ({nn}, 3) "
+                             f"[N], got shape {forces.shape}")
+        full = np.zeros((nn, 6))
+        full[:, :3] = forces
+        f_q = beam.dofs.P.T @ full.ravel()
     if flap is not None:
         flap = np.asarray(flap, dtype=float).ravel()
         if flap.shape != (model.n_surfaces,) or not np.all(np.isfinite(flap)):
@@ -161,7 +181,7 @@ def static_equilibrium(model: CoupledModel, *, speed: float, rho: float, aoa: fl
     strips = model.aircraft.aero
     qdyn = 0.5 * rho * speed**2
     scale = max(1.0, qdyn * float(np.sum(strips.chord * model.aircraft.lengths[strips.element])),
-                g * model.aircraft.total_mass())
+                g * model.aircraft.total_mass(), float(np.abs(f_q).sum()))
     history: list[float] = []
     iters = 0
     for k in range(1, steps + 1):
@@ -172,6 +192,7 @@ def static_equilibrium(model: CoupledModel, *, speed: float, rho: float, aoa: fl
         for _ in range(max_iter):
             r, J = f(np.concatenate([q, xa]), u, pk, qr, env)
             r = np.asarray(r).ravel()
+            r[:n] -= (k / steps) * f_q  # alg = internal - applied
             Js = sp.csc_matrix(J.sparse())
             res = float(np.abs(r[:n]).max(initial=0.0))
             # round-off floor of each structural row from its own Jacobian row: the stiff
@@ -200,4 +221,5 @@ def static_equilibrium(model: CoupledModel, *, speed: float, rho: float, aoa: fl
     x = np.concatenate([q, np.zeros(n), xa])
     return TrimResult(x=x, qr=qr, params=p, gravity=g, u=u,
                       positions=beam.dofs.positions(q), rotations=rotation_vectors(qr),
-                      residual_norm=history[-1], iterations=iters, history=tuple(history))
+                      residual_norm=history[-1], iterations=iters, history=tuple(history),
+                      forces=None if forces is None else forces.copy())

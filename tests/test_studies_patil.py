@@ -25,12 +25,13 @@ study = _load("patil_wing_run", ROOT / "studies" / "patil_wing" / "run.py")
 
 def tiny_config():
     # 8 elements, speeds bracketing flutter (~32.7 m/s) and divergence (~37 m/s), one
-    # nonzero AoA, 1 s of each gust: about 20 s in all
+    # nonzero AoA, one tip load, 1 s of each gust, the default lift axis only: about 30 s
     return dataclasses.replace(study.config(True), elements_scale=8 / 48,
                                vg_speeds=(26.0, 30.0, 34.0, 38.0), n_modes=4,
                                aoa_deg=(0.0, 1.0), scan_min=20.0, scan_max=36.0,
                                scan_step=4.0, speed_tol=0.1, gust_duration=1.0,
-                               vk_duration=1.0, vk_ramp=0.3)
+                               vk_duration=1.0, vk_ramp=0.3, lift_axes=("wind",),
+                               tip_load_disp=(0.0, 1.3070), tip_load_models=("drag",))
 
 
 @pytest.fixture(scope="module")
@@ -86,6 +87,68 @@ def test_flutter_speed_falls_with_tip_deflection(results):
     # the zero-AoA point of the curve is the linear flutter of the V-g sweep
     p0 = s["flutter_vs_tip"]["no_drag"]["points"][0]["crossing"]["speed"]
     assert p0 == pytest.approx(s["vg"]["no_drag"]["flutter"]["speed"], abs=0.1)
+
+
+@pytest.mark.slow
+def test_tip_load_curve_against_patil(results):
+    _, out, s = results
+    pts = np.load(out / "tip_load_drag.npz")
+    assert pts["tip_load"][0] == 0.0 and pts["tip_load"][1] > 0
+    # the tip load is found for the bare structure; the drag load moves the tip by less
+    # than a millimetre at the flutter speed (in-plane drag ~0.3 N/m, EI3 = 4e6 N m^2)
+    assert pts["tip"][1, 2] == pytest.approx(1.3070, abs=1e-3)
+    assert pts["flutter_speed"][1] < pts["flutter_speed"][0] - 3.0
+    cmp = s["tip_load"]["drag"]["published_comparison"]["speed"]
+    rows = {r["tip"]: r for r in cmp["rows"]}
+    assert rows[0.005489]["ours"] is not None and rows[2.7584]["ours"] is None  # outside
+    r = rows[1.3070]
+    assert r["ours"] == pytest.approx(pts["flutter_speed"][1], abs=1e-9)
+    assert r["error"] == pytest.approx(r["ours"] - 24.384)
+    # a coarse wing (8 elements, bracket 0.1 m/s) is still within 10 % of the published
+    # point at 1.3 m (the 24- and 48-element values are in studies/patil_wing/README.md)
+    assert abs(r["relative_error"]) < 0.10
+
+
+def test_published_points_match_the_docs_table():
+    text = (ROOT / "docs" / "references.md").read_text()
+    part = text.split("**Flutter vs tip displacement, digitised.**")[1].split("\n## ")[0]
+    tables = []
+    for block in part.split("\n\n"):
+        rows = [ln for ln in block.splitlines() if ln.startswith("| ") and "---" not in ln]
+        if rows:
+            tables.append([tuple(float(c) for c in ln.strip("| ").split(" | "))
+                           for ln in rows[1:]])
+    assert tables == [list(study.PATIL_2001_SPEED), list(study.PATIL_2001_FREQUENCY)]
+
+
+def test_published_comparison_interpolates_in_our_curve():
+    def point(tip, speed):
+        cr = study.Crossing(speed, 20.0, (speed, speed), (0j, 0j), 0)
+        return study.FlutterPoint(0.0, cr, np.array([0.0, 0.0, tip]), 1)
+
+    pts = [point(1.0, 30.0), point(0.0, 32.0), point(2.0, 22.0),
+           study.FlutterPoint(0.0, None, np.full(3, np.nan), 1, "stable")]
+    cmp = study.published_comparison(pts, ((0.5, 30.0), (1.5, 27.0), (2.5, 20.0)), "speed")
+    ours = [r["ours"] for r in cmp["rows"]]
+    assert ours == [31.0, 26.0, None]
+    assert cmp["rows"][1]["relative_error"] == pytest.approx(-1.0 / 27.0)
+    assert cmp["max_abs_relative_error"] == pytest.approx(1.0 / 27.0)
+
+
+def test_tip_load_for_reaches_the_displacement():
+    from casgla.aircraft import load_aircraft
+    from casgla.model import build_coupled
+
+    m = build_coupled(load_aircraft("patil_wing", elements_scale=4 / 48), profile_drag=False)
+    load = study.tip_load_for(m, 1.5)
+    # small-deflection estimate 3 EI w / L^3 = 22 N; the large deflection needs more
+    assert 22.0 < load < 30.0
+    tr = study.static_equilibrium(m, speed=20.0, rho=study.RHO,
+                                  forces=study.tip_forces(m, load), steps=2)
+    assert tr.tip_displacement(m)[2] == pytest.approx(1.5, abs=1e-6)
+    assert study.tip_load_for(m, 0.0) == 0.0
+    with pytest.raises(ValueError, match="tip_z"):
+        study.tip_load_for(m, -1.0)
 
 
 @pytest.mark.slow
