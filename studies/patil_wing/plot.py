@@ -1,7 +1,8 @@
 """Plots of the Patil-wing study: reads ``results/`` (written by ``run.py``), writes PNGs.
 
 ``python studies/patil_wing/plot.py [--results DIR]`` writes ``vg.png``, ``root_locus.png``,
-``flutter_vs_tip.png`` and ``gust.png`` into the results folder. The plot functions take
+``flutter_vs_tip.png``, ``tip_load.png`` (with the published points of Patil et al. 2001)
+and ``gust.png`` into the results folder. The plot functions take
 loaded results (and an axis) and compute nothing but the damping ratio for display.
 """
 
@@ -21,6 +22,8 @@ from casgla.io import load_results  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 CASES = {"no_drag": "no profile drag", "drag": "with profile-drag preload"}
+LABELS = {**CASES, "no_drag_normal": "no profile drag, chord-normal lift",
+          "drag_normal": "profile drag, chord-normal lift"}
 
 
 
@@ -78,8 +81,8 @@ def plot_flutter_vs_tip(points: dict[str, dict], axes) -> None:
     """Flutter speed and frequency vs static tip deflection at flutter, on ``axes`` (2,)."""
     for name, p in points.items():
         tip = p["tip"][:, 2]
-        axes[0].plot(tip, p["flutter_speed"], "o-", label=CASES[name])
-        axes[1].plot(tip, p["flutter_frequency"], "o-", label=CASES[name])
+        axes[0].plot(tip, p["flutter_speed"], "o-", label=LABELS[name])
+        axes[1].plot(tip, p["flutter_frequency"], "o-", label=LABELS[name])
         for a, x, y in zip(p["aoa_deg"], tip, p["flutter_speed"], strict=True):
             if name == "drag" and np.isfinite(y):
                 axes[0].annotate(f"{a:g}°", (x, y), textcoords="offset points",
@@ -91,6 +94,23 @@ def plot_flutter_vs_tip(points: dict[str, dict], axes) -> None:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     axes[0].set_title("nonlinear flutter (labels: root AoA)")
+
+
+def plot_tip_load(points: dict[str, dict], published: dict[str, list], axes) -> None:
+    """Flutter speed and frequency vs the tip displacement set by a tip load, with the
+    published points (``published["speed" | "frequency"]``: (tip, value) pairs)."""
+    for name, p in points.items():
+        axes[0].plot(p["tip"][:, 2], p["flutter_speed"], ".-", label=LABELS[name])
+        axes[1].plot(p["tip"][:, 2], p["flutter_frequency"], ".-", label=LABELS[name])
+    for ax, key in zip(axes, ("speed", "frequency"), strict=True):
+        x, y = np.array(published[key]).T
+        ax.plot(x, y, "ks", mfc="none", label="Patil et al. 2001 (digitised)")
+        ax.set_xlabel("static tip vertical displacement [m]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("flutter speed [m/s]")
+    axes[1].set_ylabel("flutter frequency [rad/s]")
+    axes[0].set_title("flutter, wing deflected by a tip load (α0 = 0)")
 
 
 def plot_gust(h: dict, axes, title: str) -> None:
@@ -131,11 +151,21 @@ def main(argv: list[str] | None = None) -> int:
     fig.savefig(args.results / "root_locus.png", dpi=120)
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
-    plot_flutter_vs_tip({n: r[f"flutter_vs_tip_{n}"] for n in CASES}, axes)
+    plot_flutter_vs_tip({n: r[f"flutter_vs_tip_{n}"] for n in s["flutter_vs_tip"]}, axes)
     fig.suptitle(f"Flutter about the deformed equilibrium, {s['n_elements']} elements, "
                  f"gravity off")
     fig.tight_layout()
     fig.savefig(args.results / "flutter_vs_tip.png", dpi=120)
+
+    if s.get("tip_load"):
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+        any_cmp = next(iter(s["tip_load"].values()))["published_comparison"]
+        published = {k: [(row["tip"], row["published"]) for row in v["rows"]]
+                     for k, v in any_cmp.items()}
+        plot_tip_load({n: r[f"tip_load_{n}"] for n in s["tip_load"]}, published, axes)
+        fig.suptitle(f"Flutter vs tip displacement, {s['n_elements']} elements, gravity off")
+        fig.tight_layout()
+        fig.savefig(args.results / "tip_load.png", dpi=120)
 
     c = s["config"]
     fig, axes = plt.subplots(3, 2, figsize=(11, 7), sharex="col")
