@@ -11,6 +11,7 @@ written (:func:`casgla.io.output_dir`).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -166,7 +167,8 @@ def _case(args: argparse.Namespace):
 
 
 def cmd_gla(args: argparse.Namespace) -> int:
-    """Run the loop; 0 on success (a failed synthesis or simulation raises: exit 1)."""
+    """Run the loop; 0 on success, 1 if a design or simulation failed (the designs that
+    succeeded are still validated and written)."""
     from casgla.gla.pipeline import run_gla, summary, table
     from casgla.gla.plots import plot_gust_case
 
@@ -208,4 +210,9 @@ def cmd_gla(args: argparse.Namespace) -> int:
     for note in run.rom_info.get("notes", []):
         print(f"note: {note}")
     print(f"total {run.timings['total']:.1f} s; wrote {out}/: {', '.join(names)}")
+    failed = c.get("failed_designs") or {}
+    if failed:
+        print(f"casgla gla: error: design(s) failed: {', '.join(failed)} (the others' results "
+              f"are written)", file=sys.stderr)
+        return 1
     return 0

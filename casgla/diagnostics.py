@@ -266,6 +266,19 @@ def equilibrium_stability(lin, *, what: str = "equilibrium", n_keep: int = 8,
         w, kap = _eigen_dense(A, E, dr, dc)
         pair = w.imag >= 0  # one of each conjugate pair
         lam, bnd = w[pair], round_off(w[pair], kap[pair])
+        # the dense solve may go through E^-1 A, whose error grows with cond(E) beyond the
+        # pencil's bound: the rightmost eigenvalues (every one that could be unstable and
+        # the n_keep reported) are refined on the equilibrated sparse pencil by two-sided
+        # inverse iteration, which also gives their condition numbers
+        As = sp.csc_matrix(sp.diags(dr) @ A @ sp.diags(dc))
+        Es = sp.csc_matrix(sp.diags(dr) @ E @ sp.diags(dc))
+        o = np.argsort(-lam.real)
+        top = o[: max(2 * n_keep, int(np.sum(lam.real > -bnd)))]
+        lam, bnd = lam.copy(), bnd.copy()
+        for i in top:
+            lr, kappa = _condition(As, Es, complex(lam[i]))
+            if np.isfinite(kappa):
+                lam[i], bnd[i] = lr, float(round_off(lr, kappa))
     else:
         method, band = "sparse", float(omega_max)
         A = sp.csc_matrix(sp.diags(dr) @ A @ sp.diags(dc))

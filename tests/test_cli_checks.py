@@ -43,7 +43,25 @@ def test_gust_above_the_flutter_speed_is_reported(capsys, wing6, tmp_path):
     assert "warning: the static aeroelastic equilibrium at U = 27.5 m/s is UNSTABLE" in so
     rec = json.loads(out.read_text())
     assert rec["stability"]["stable"] is False
-    assert rec["stability"]["max_real"] == pytest.approx(0.4719, abs=1e-3)
+    # the reported growth rate is the rightmost eigenvalue of the linearisation about
+    # that equilibrium: dense QZ here, the CLI's own solve and Newton tolerance there; the
+    # two agree to ~1e-6 of the eigenvalue's modulus (a flutter pair: |lambda| >> Re)
+    import numpy as np
+    import scipy.linalg as sl
+
+    from casgla.aircraft import load_aircraft
+    from casgla.linearise import linearise
+    from casgla.model import build_coupled
+    from casgla.trim import static_equilibrium
+
+    m = build_coupled(load_aircraft(wing6))
+    tr = static_equilibrium(m, speed=27.5, rho=0.0889, aoa=np.deg2rad(1.0), steps=3)
+    lin = linearise(m, tr)
+    lam = sl.eigvals(lin.A.toarray(), lin.E.toarray())
+    lam = lam[np.isfinite(lam)]
+    top = lam[np.argmax(lam.real)]
+    assert rec["stability"]["max_real"] == pytest.approx(float(top.real), abs=1e-6 * abs(top))
+    assert rec["stability"]["max_real"] > 0
     assert any("UNSTABLE" in w for w in rec["warnings"])
     assert "casgla gust: t = 1 of 1 s simulated (100 %" in se  # progress on stderr
 

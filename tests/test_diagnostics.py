@@ -98,17 +98,27 @@ def _trim(model, speed, aoa_deg, steps=2):
 
 
 def test_patil_wing_flutter_boundary(wing6):
-    # the 6-element Patil wing flutters at 24.9 m/s (casgla flutter, 1 deg, drag): stable
-    # at 20 m/s, unstable at 27.5 m/s with the 9.7 rad/s pair of the sweep (+0.47 1/s)
+    # the 6-element Patil wing (1 deg, drag) is stable at 20 m/s and flutters at 27.5 m/s:
+    # the unstable eigenvalue is an oscillatory pair, and it is the rightmost eigenvalue of
+    # an independent dense QZ of the unequilibrated pencil, within the two solves' round-off
+    # (the check's own bound on its eigenvalue, and as much again for the plain QZ)
+    import scipy.linalg as sl
+
     from casgla.linearise import linearise
 
     lo = equilibrium_stability(linearise(wing6, _trim(wing6, 20.0, 1.0)))
-    hi = equilibrium_stability(linearise(wing6, _trim(wing6, 27.5, 1.0)))
+    lin = linearise(wing6, _trim(wing6, 27.5, 1.0))
+    hi = equilibrium_stability(lin)
     assert lo.stable and lo.warnings == ()
     assert not hi.stable
     lam = hi.unstable[np.argmax(hi.unstable.real)]
-    assert lam.real == pytest.approx(0.4719, abs=1e-3)
-    assert abs(lam.imag) == pytest.approx(9.6675, abs=1e-3)
+    assert abs(lam.imag) > 1.0  # flutter, not divergence
+    ref = sl.eigvals(lin.A.toarray(), lin.E.toarray())
+    ref = ref[np.isfinite(ref)]
+    top = ref[np.argmax(ref.real)]
+    bound = hi.bounds[int(np.argmin(abs(hi.eigenvalues - lam)))]
+    assert 0 < bound < 0.1 * lam.real  # resolved beyond round-off
+    assert abs(lam - top) <= 2 * bound
 
 
 def test_strip_incidence_of_a_static_equilibrium(wing6):

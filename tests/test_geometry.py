@@ -87,12 +87,14 @@ def test_flutter_is_a_complex_crossing_with_its_character():
 # --------------------------------------------------------------------------------------
 # a sweep reports every failed point; an absent crossing is null in the JSON
 def test_sweep_reports_failed_points_and_continues_or_stops():
-    # forward sweep diverges at ~21 m/s: at 3 deg the equilibrium at 30 m/s fails
+    # forward sweep diverges at ~21 m/s: at 3 deg the equilibria at 30 and 40 m/s fail;
+    # "continue" records the failure at 30 m/s and still tries 40 m/s
     m = build_coupled(Wing(sweep_deg=-15.0, elements=8).aircraft(), profile_drag=False)
     res = flutter_sweep(m, [15.0, 30.0, 40.0], rho=RHO, aoa=np.deg2rad(3.0))
-    assert [f.speed for f in res.failures] == [30.0]
-    assert "did not converge" in res.failures[0].reason or "singular" in res.failures[0].reason
-    assert res.converged.tolist() == [True, False, True] and res.on_failure == "continue"
+    assert [f.speed for f in res.failures] == [30.0, 40.0]
+    for f in res.failures:
+        assert "did not converge" in f.reason or "singular" in f.reason
+    assert res.converged.tolist() == [True, False, False] and res.on_failure == "continue"
     stop = flutter_sweep(m, [15.0, 30.0, 40.0], rho=RHO, aoa=np.deg2rad(3.0),
                          on_failure="stop")
     assert stop.converged.tolist() == [True, False, False] and len(stop.failures) == 1

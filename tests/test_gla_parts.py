@@ -68,3 +68,35 @@ def test_modal_model_keeps_the_selected_eigenvalues():
         x, y = vr[:, k], vl[:, k]
         kappa = np.linalg.norm(x) * np.linalg.norm(y) / abs(y.conj() @ E @ x)
         assert abs(full[k] - ev) <= kappa * n * eps * (nA + abs(ev) * nE)
+
+
+def test_design_gust_delays_are_relative_and_grouped_by_band():
+    """The design gust's Padé delays: a delay common to every strip is dropped (it leaves
+    every |G(jω)| unchanged), strips whose delays span less than GROUP_PHASE/ω_max share a
+    group, and the later group's Padé delay is relative to the first group's mean."""
+    from casgla.gla.design import GROUP_PHASE, gust_model
+
+    rng = np.random.default_rng(3)
+    Bg = rng.standard_normal((5, 6))
+    shape = np.ones(6)
+    # all strips 40 ms late: one group, no filter at all
+    Bgg, F, rec = gust_model(Bg, shape, delays=np.full(6, 0.04), omega_max=30.0)
+    assert F is None and Bgg.shape == (5, 1)
+    np.testing.assert_allclose(Bgg[:, 0], Bg.sum(axis=1), rtol=1e-14)
+    # a wing (spread 6 ms < 0.25/30 s) and a tail 0.13 s behind
+    tau = np.array([0.0, 0.003, 0.006, 0.133, 0.134, 0.135])
+    assert 0.006 < GROUP_PHASE / 30.0
+    Bgg, F, rec = gust_model(Bg, shape, delays=tau, omega_max=30.0)
+    assert rec["group_sizes"] == [3, 3]
+    assert rec["delays_s"][0] == 0.0
+    assert rec["delays_s"][1] == pytest.approx(0.134 - 0.003, rel=1e-12)
+    # the filter: unit gain to the first group, the tail's Padé delay to the second (all-
+    # pass, phase -2 atan((x/2) / (1 - x^2/12)) at x = ω T = 1)
+    T = rec["delays_s"][1]
+    w = 1.0 / T
+    H = np.asarray(F(1j * w)).ravel()
+    assert abs(H[0] - 1.0) < 1e-12 and abs(abs(H[1]) - 1.0) < 1e-12
+    assert np.angle(H[1]) == pytest.approx(-2 * np.arctan(0.5 / (1 - 1 / 12)), abs=1e-12)
+    # at a higher band the wing splits into groups of its own
+    _, _, rec2 = gust_model(Bg, shape, delays=tau, omega_max=200.0)
+    assert len(rec2["group_sizes"]) > 2

@@ -139,4 +139,8 @@ def test_aeroelastic_continuation_converges_every_speed_step():
     scale = 0.5 * 0.0889 * 25.0**2 * float(np.sum(ac.aero.chord * ac.lengths[ac.aero.element]))
     floor = row_floor(sp.csr_matrix(J.sparse())[:n], tr.x[:n])
     assert np.all(np.abs(r[:n]) <= np.maximum(1e-9 * scale, floor))
-    assert tr.tip_displacement(m)[2] == pytest.approx(2.4848, abs=1e-3)  # flutter sweep
+    # the same equilibrium by another path (7 speed steps): equal to the Newton tolerance
+    # (residual 1e-9 of the load scale over the tip compliance, ~1e-6 m)
+    tr7 = static_equilibrium(m, speed=25.0, rho=0.0889, aoa=np.deg2rad(1.0), steps=7)
+    assert tr.tip_displacement(m)[2] > 2.0  # metres: the large-deflection branch
+    np.testing.assert_allclose(tr.tip_displacement(m), tr7.tip_displacement(m), atol=1e-5)

@@ -9,8 +9,13 @@ the double-integrator actuator ``[δ, δ̇]`` with ``u = δ̈``, performance
 drives them all by one scalar gust ``w_g`` (weights ``gust_shape``, default 1 on every
 strip). Each strip meets the gust at its own time: with ``gust_delays`` (arrival delays
 [s], e.g. ``(x_le - min x_le) / U``) the strips are grouped by delay (at most
-:data:`MAX_DELAY_GROUPS` groups, a group's members within 5 ms of its mean) and each
-delayed group is driven through a second-order Padé approximation of its mean delay.
+:data:`MAX_DELAY_GROUPS` groups; a group's delays span at most
+:data:`GROUP_PHASE` / ω_max, ω_max the ROM's highest modal frequency, so that no strip's
+phase is off by more than ``GROUP_PHASE / 2`` in the ROM's band) and each later group is
+driven through a second-order Padé approximation of its mean delay *relative to the first
+group's*: a delay common to the whole gust input does not change the H∞ norm
+(``|exp(-jωT)| = 1``), and leaving it out keeps the design plant free of the stiff Padé
+poles (``~3.5/T``) that millisecond delays would bring.
 On a clamped unswept wing every delay is zero; on an aircraft the tail meets the gust
 ``l_t / U`` later (0.13 s on the UAV at 59 m/s), which changes the low-frequency gust
 response by a factor up to 2.6 near the phugoid. The closed-loop simulations always apply
@@ -38,13 +43,15 @@ import numpy as np
 from casgla.control import LMI, Controller, GeneralisedPlant, gla_plant, synthesise
 from casgla.io import write_json
 
-__all__ = ["GLADesign", "GUST_WEIGHTS", "MAX_DELAY_GROUPS", "ReducedLike", "design",
+__all__ = ["GLADesign", "GROUP_PHASE", "GUST_WEIGHTS", "MAX_DELAY_GROUPS", "ReducedLike", "design",
            "gust_model", "surface_index"]
 
 #: Spectral weights of the design gust (see the module docstring).
 GUST_WEIGHTS = ("none", "von_karman")
 #: Most delay groups of the design gust (each adds a second-order Padé filter).
 MAX_DELAY_GROUPS = 4
+#: Largest spread of the delays within a group times the ROM's highest frequency [rad].
+GROUP_PHASE = 0.25
 
 
 class ReducedLike(Protocol):
@@ -173,7 +180,8 @@ def _pade2(T: float) -> ct.StateSpace:
 
 def gust_model(Bg: np.ndarray, gust_shape: np.ndarray, *, delays: np.ndarray | None = None,
                weight: str = "none", speed: float | None = None,
-               length_scale: float = 750.0) -> tuple[np.ndarray, ct.StateSpace | None, dict]:
+               length_scale: float = 750.0, omega_max: float | None = None
+               ) -> tuple[np.ndarray, ct.StateSpace | None, dict]:
     """Design-gust input of a reduced model: grouped gust columns, the filter from the
     scalar gust to the groups (Padé delays, spectral weight) and its record.
 
@@ -188,6 +196,9 @@ def gust_model(Bg: np.ndarray, gust_shape: np.ndarray, *, delays: np.ndarray | N
         Flight speed [m/s] (for ``"von_karman"``).
     length_scale : float
         Von Kármán scale L [m].
+    omega_max : float, optional
+        Highest frequency the design model resolves [rad/s] (> 0): strips whose delays
+        span less than ``GROUP_PHASE / omega_max`` share a group. None: 5 ms.
 
     Returns
     -------
@@ -203,12 +214,15 @@ def gust_model(Bg: np.ndarray, gust_shape: np.ndarray, *, delays: np.ndarray | N
     if tau.shape != (ns,) or not np.all(np.isfinite(tau)) or np.any(tau < 0):
         raise ValueError(f"gust_delays [s]: need {ns} finite delays >= 0, got shape "
                          f"{tau.shape}")
-    # groups: strips within 5 ms of a group's first member, at most MAX_DELAY_GROUPS (merged
-    # by quantile beyond that)
+    if omega_max is not None and not (np.isfinite(omega_max) and omega_max > 0):
+        raise ValueError(f"omega_max [rad/s]: must be finite and > 0, got {omega_max!r}")
+    span = 5e-3 if omega_max is None else GROUP_PHASE / float(omega_max)
+    # groups: strips within `span` of a group's first member, at most MAX_DELAY_GROUPS
+    # (merged by quantile beyond that)
     order = np.argsort(tau)
     groups: list[list[int]] = []
     for i in order:
-        if groups and tau[i] - tau[groups[-1][0]] <= 5e-3:
+        if groups and tau[i] - tau[groups[-1][0]] <= span:
             groups[-1].append(int(i))
         else:
             groups.append([int(i)])
@@ -219,14 +233,16 @@ def gust_model(Bg: np.ndarray, gust_shape: np.ndarray, *, delays: np.ndarray | N
                   if np.any(lab == k)]
     g = np.asarray(gust_shape, dtype=float)
     cols, means, parts = [], [], []
+    t_ref = float(np.mean(tau[groups[0]]))  # common delay: no effect on the H∞ norm
     for grp in groups:
         cols.append(Bg[:, grp] @ g[grp])
-        T = float(np.mean(tau[grp]))
+        T = float(np.mean(tau[grp])) - t_ref
         means.append(T)
         parts.append(_pade2(T) if T > 1e-6 else ct.ss([], [], [], [[1.0]]))
     Bgg = np.column_stack(cols)
-    record = {"delays_s": means, "group_sizes": [len(gp) for gp in groups],
-              "delay_approximation": "Pade (2, 2)", "weight": weight}
+    record = {"delays_s": means, "reference_delay_s": t_ref,
+              "group_sizes": [len(gp) for gp in groups],
+              "group_span_s": span, "delay_approximation": "Pade (2, 2)", "weight": weight}
     F = None if len(groups) == 1 and means[0] <= 1e-6 else ct.append(*parts)
     if F is not None:
         F = ct.ss(F.A, F.B @ np.ones((len(groups), 1)), F.C, F.D @ np.ones((len(groups), 1)))
@@ -318,8 +334,12 @@ def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any
                              f"strip), not all zero; got shape {g.shape}")
     if method is None:
         method = LMI()
+    lam = np.linalg.eigvals(np.asarray(rom.A, dtype=float))
+    osc = np.abs(lam[np.abs(lam.imag) > 1e-9 * np.maximum(np.abs(lam), 1e-300)])
+    w_top = float(osc.max()) if osc.size else float(np.abs(lam).max(initial=0.0))
     Bgg, gfilt, grec = gust_model(Bg, g, delays=gust_delays, weight=gust_weight, speed=speed,
-                                  length_scale=length_scale)
+                                  length_scale=length_scale,
+                                  omega_max=w_top if w_top > 0 else None)
     gust_names = ("w_g",) if Bgg.shape[1] == 1 else tuple(f"w_g_{k}" for k in
                                                           range(Bgg.shape[1]))
     if gfilt is not None:

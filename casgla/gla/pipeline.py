@@ -26,7 +26,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from casgla.aircraft import load_aircraft
-from casgla.control import LMI, ConstrainedLMI, Riccati
+from casgla.control import LMI, ConstrainedLMI, Riccati, SynthesisError
 from casgla.gla.design import GLADesign, design
 from casgla.gla.linear import simulate_linear, simulate_rom
 from casgla.gla.nonlinear import NonlinearLoop
@@ -244,10 +244,11 @@ def _condition(case: GLACase, system: AeroelasticSystem) -> dict[str, Any]:
     if surface not in system.surface_names:
         raise ValueError(f"surface: {surface!r} is not a control surface of {ac.name!r}; "
                          f"surfaces are {list(system.surface_names)}")
-    if system.family == "flight" and fc is not None and surface == fc.trim_surface:
-        raise ValueError(f"surface: {surface!r} trims the aircraft; the GLA surface must be "
-                         f"another one")
+    # a GLA surface that also trims the aircraft (the VFA's flap) is fine: the loop adds
+    # its increments (and their limits) to the trim deflection, held otherwise
     out["surface"] = surface
+    out["surface_trims"] = bool(system.family == "flight" and fc is not None
+                                and surface == fc.trim_surface)
     return out
 
 
@@ -355,6 +356,7 @@ def _stability(system: AeroelasticSystem, lin, rom) -> tuple[dict[str, Any], lis
     longitudinal = []
     for lam in chk.unstable:
         if system.family == "flight" and _lateral(system, lin, complex(lam)):
+            info.setdefault("lateral_unstable", []).append([float(lam.real), float(lam.imag)])
             info.setdefault("notes", []).append(
                 f"an unstable lateral mode ({lam.real:.4g} {lam.imag:+.4g}i 1/s, time to "
                 f"double {np.log(2) / lam.real:.3g} s) is not excited by a symmetric gust")
@@ -369,15 +371,75 @@ def _stability(system: AeroelasticSystem, lin, rom) -> tuple[dict[str, Any], lis
     return info, warn
 
 
-def _growth(r: GLAResponse, t_end_gust: float) -> str | None:
-    """A growing tip response after the gust (:func:`casgla.diagnostics.response_growth`)."""
+def _growth(r: GLAResponse, t_end_gust: float, *, detrend: bool = False) -> str | None:
+    """A growing tip response after the gust (:func:`casgla.diagnostics.response_growth`).
+
+    ``detrend`` (free flight): the record after the gust (seconds) is far shorter than the
+    phugoid's period (tens of seconds), whose slow excursion would read as growth; a
+    quadratic fit over the record is removed first, so the check judges the oscillations
+    the record resolves (the slow modes' stability comes from the eigenvalues,
+    :func:`_loop_stability`)."""
     from casgla.diagnostics import response_growth
 
     if r.t[-1] - t_end_gust < 1.0:
         return None
-    chk = response_growth(r.t, r.tip_z, name=f"{r.model} {'closed' if r.closed_loop else 'open'}"
-                          f"-loop tip response", after=t_end_gust)
+    y, ref = r.tip_z, None
+    if detrend:
+        m = r.t >= t_end_gust
+        if np.all(np.isfinite(y[m])):
+            y = y.copy()
+            tt = r.t[m] - t_end_gust
+            y[m] -= np.polyval(np.polyfit(tt, y[m], 2), tt)
+            ref = 0.0
+    chk = response_growth(r.t, y, name=f"{r.model} {'closed' if r.closed_loop else 'open'}"
+                          f"-loop tip response", after=t_end_gust, reference=ref)
     return chk.warnings[0] if chk.warnings else None
+
+
+def _loop_stability(setup: GLASetup, designs: Mapping[str, GLADesign]
+                    ) -> tuple[dict[str, Any], list[str], list[str]]:
+    """Closed-loop stability of every design from eigenvalues: on the ROM (the verified
+    closed-loop poles) and on the full linear model (the descriptor loop's pencil,
+    :func:`casgla.diagnostics.equilibrium_stability`). An unstable open-loop lateral mode
+    (free flight) that the symmetric loop leaves unchanged is a note. Returns
+    ``(info, warnings, notes)``."""
+    from types import SimpleNamespace
+
+    from casgla.diagnostics import equilibrium_stability
+    from casgla.gla.linear import _descriptor
+
+    info: dict[str, Any] = {}
+    warns: list[str] = []
+    notes: list[str] = []
+    lateral = [complex(*v) for v in setup.rom_info.get("lateral_unstable", [])]
+    for meth, d in designs.items():
+        poles = np.asarray(d.controller.closed_loop_poles)
+        rec = {"rom_max_real": float(poles.real.max())}
+        scale = max(1.0, float(np.abs(poles).max()))
+        if poles.real.max() > 1e-9 * scale:
+            warns.append(f"{meth}: the closed loop on the ROM is unstable (max Re lambda = "
+                         f"{poles.real.max():.4g} 1/s)")
+        Ea, Aa = _descriptor(d, setup.lin_rom, True)[:2]
+        chk = equilibrium_stability(SimpleNamespace(A=Aa, E=Ea),
+                                    what=f"the {meth} closed loop on the full linear model")
+        rec["full_linear_max_real"] = chk.max_real
+        bad = []
+        for lam in chk.unstable:
+            lam = complex(lam)
+            if any(abs(lam - v) <= 1e-3 * max(abs(v), 1e-3) for v in lateral):
+                notes.append(f"{meth}: the unstable lateral mode ({lam.real:.4g} "
+                             f"{lam.imag:+.4g}i 1/s) is left unchanged by the symmetric loop")
+            else:
+                bad.append(lam)
+        rec["full_linear_unstable"] = [[v.real, v.imag] for v in bad]
+        if bad:
+            top = max(bad, key=lambda v: v.real)
+            warns.append(f"{meth}: the closed loop on the FULL linear model is UNSTABLE: "
+                         f"{len(bad)} eigenvalue(s) in the right half-plane, the largest "
+                         f"{top.real:.4g} {top.imag:+.4g}i 1/s (the controller destabilises "
+                         f"modes the ROM leaves out, or the ROM misses a mode it acts on)")
+        info[meth] = rec
+    return info, warns, notes
 
 
 def _rom_errors(rom, lin_r, surface: int, delays: np.ndarray) -> dict[str, float]:
@@ -518,29 +580,47 @@ def make_designs(setup: GLASetup, methods: Sequence[str], *, Kc: float | None = 
         dkw["Kc"] = float(Kc)
     f1, t_cos, _ = setup.gusts["one_minus_cosine"]
     designs: dict[str, GLADesign] = {}
+    failed: dict[str, str] = {}
     limits = (case.delta_max, case.rate_max)
     for meth in methods:
         if meth not in METHODS:
             raise ValueError(f"methods: unknown method {meth!r}; choose from {METHODS}")
+    for meth in methods:
         t2 = time.perf_counter()
-        if meth == "riccati":
-            strat = Riccati(regularise=RICCATI_EPS)
-        elif meth == "lmi":
-            strat = LMI()
-        else:
-            if limits[0] is None or limits[1] is None:
-                ref = designs.get("lmi") or design(rom, method=LMI(), **dkw)
-                r = simulate_rom(ref, rom, t_cos, gust=f1)
-                limits = (limits[0] or case.limit_fraction * float(np.max(np.abs(r.delta))),
-                          limits[1] or case.limit_fraction * float(np.max(np.abs(r.delta_dot))))
-            strat = ConstrainedLMI(delta_max=limits[0], rate_max=limits[1],
-                                   gust_energy=setup.condition["gust_energy"])
-        designs[meth] = design(rom, method=strat, **dkw)
+        try:
+            if meth == "riccati":
+                strat = Riccati(regularise=RICCATI_EPS)
+            elif meth == "lmi":
+                strat = LMI()
+            else:
+                if limits[0] is None or limits[1] is None:
+                    # the reference peaks: the LMI design's, else the Riccati design's
+                    ref = designs.get("lmi") or designs.get("riccati") or design(
+                        rom, method=Riccati(regularise=RICCATI_EPS), **dkw)
+                    r = simulate_rom(ref, rom, t_cos, gust=f1)
+                    limits = (limits[0] or case.limit_fraction * float(np.max(np.abs(r.delta))),
+                              limits[1] or case.limit_fraction
+                              * float(np.max(np.abs(r.delta_dot))))
+                strat = ConstrainedLMI(delta_max=limits[0], rate_max=limits[1],
+                                       gust_energy=setup.condition["gust_energy"])
+            designs[meth] = design(rom, method=strat, **dkw)
+        except SynthesisError as exc:
+            # one failed synthesis does not discard the others; it is reported (printed,
+            # in the JSON's warnings and "failed_designs") and the CLI exits non-zero
+            setup.times[f"design_{meth}"] = time.perf_counter() - t2
+            failed[meth] = str(exc)
+            setup.warnings.append(f"design {meth} failed: {exc}")
+            log(f"  design {meth}: FAILED ({setup.times[f'design_{meth}']:.1f} s): {exc}")
+            continue
         setup.times[f"design_{meth}"] = time.perf_counter() - t2
         log(f"  design {meth}: gamma verified {designs[meth].gamma:.5g}, order "
             f"{designs[meth].controller.order} ({setup.times[f'design_{meth}']:.1f} s)")
+    setup.condition["failed_designs"] = {**setup.condition.get("failed_designs", {}), **failed}
     if "constrained" in methods:
         setup.condition["delta_max"], setup.condition["rate_max"] = limits
+    if not designs:
+        raise SynthesisError("every design failed: " + "; ".join(
+            f"{k}: {v}" for k, v in failed.items()))
     return designs
 
 
@@ -595,10 +675,16 @@ def evaluate(setup: GLASetup, designs: Mapping[str, GLADesign], *, nonlinear: bo
             setup.times[f"{gname}_{mname}"] = time.perf_counter() - t3
             log(f"  {gname} {mname}: {setup.times[f'{gname}_{mname}']:.1f} s")
         for key, r in responses.items():
-            if key[0] == gname:
-                msg = _growth(r, t_end)
+            # linear loops: stability from their eigenvalues (_loop_stability)
+            if key[0] == gname and key[1] == "nonlinear":
+                msg = _growth(r, t_end, detrend=system.family == "flight")
                 if msg and msg not in warns:
                     warns.append(f"{gname}: {msg}")
+    stab, swarn, snotes = _loop_stability(setup, designs)
+    setup.condition["closed_loop_stability"] = stab
+    warns.extend(swarn)
+    setup.rom_info.setdefault("notes", []).extend(n for n in snotes
+                                                  if n not in setup.rom_info.get("notes", []))
     for (g, m, k), r in responses.items():
         d = designs.get(k)
         if d is not None and d.limits[0] is not None and m == "nonlinear":
