@@ -28,7 +28,8 @@ from casgla.gla.design import GLADesign
 from casgla.gla.response import GLAResponse
 from casgla.gust import GustField
 
-__all__ = ["rom_closed_loop", "simulate_linear", "simulate_rom", "uniform_grid"]
+__all__ = ["descriptor_loop", "rom_closed_loop", "simulate_linear", "simulate_rom",
+           "uniform_grid"]
 
 
 def uniform_grid(t: np.ndarray) -> np.ndarray:
@@ -161,6 +162,16 @@ def _descriptor(design: GLADesign, lin, closed: bool):
     Ea = sp.block_diag([lin.E, sp.identity(2 + k)], format="csc")
     Ba = sp.vstack([lin.Bg, sp.csr_matrix((2 + k, lin.Bg.shape[1]))], format="csc")
     return Ea, Aa, Ba, cy, (Ck, d), k
+
+
+def descriptor_loop(design: GLADesign, lin, *, closed: bool = True):
+    """The full-order loop ``E_a X' = A_a X + B_a w_g``, ``X = [dx, δ, δ̇, x_K]`` (sparse).
+
+    Returns ``(E_a, A_a, B_a, c_y, (C_K, D_K), k)``: the descriptor matrices, the
+    measurement row, the controller's output map (``δ̈ = C_K x_K + D_K c_y dx``) and its
+    order. ``closed=False``: the controller is disconnected (δ = 0).
+    """
+    return _descriptor(design, lin, closed)
 
 
 def simulate_linear(design: GLADesign, lin, t: np.ndarray, *, gust: GustField | None,
