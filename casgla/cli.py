@@ -354,7 +354,8 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     cli_wing.add_trim_static, cli_wing.add_flutter, cli_wing.add_gust,
 )
 # Stage modules that register their own subcommands through ``register(subparsers)``.
-STAGE_MODULES = ("casgla.cli_gla", "casgla.cli_flight", "casgla.cli_sweep", "casgla.cli_export")
+STAGE_MODULES = ("casgla.cli_gla", "casgla.cli_flight", "casgla.cli_sweep", "casgla.cli_export",
+                 "casgla.cli_worst")
 
 
 def _stage_registrars() -> list[Callable[[argparse._SubParsersAction], None]]:

@@ -34,7 +34,8 @@ from casgla.gla.response import GLAMetrics, GLAResponse, flight_outputs, metrics
 from casgla.gust import GustField, OneMinusCosine, VonKarman
 from casgla.system import AeroelasticSystem, Equilibrium, build_system
 
-__all__ = ["GLACase", "GLARun", "METHODS", "rom_for", "run_gla", "summary", "table"]
+__all__ = ["GLACase", "GLARun", "GLASetup", "METHODS", "make_designs", "prepare", "rom_for",
+           "run_gla", "summary", "table"]
 
 #: Synthesis methods of the loop, in the order they are run.
 METHODS = ("riccati", "lmi", "constrained")
@@ -599,3 +600,130 @@ def table(run: GLARun, models: Sequence[str] = ("nonlinear",)) -> str:
                              f"{np.rad2deg(np.abs(o['pitch']).max()):.3f} deg, dn_z "
                              f"{np.abs(o.get('load_factor', np.zeros(1))).max():.4f}")
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------
+# the design point alone (worst-gust search, envelope robustness)
+# --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class GLASetup:
+    """The stages of a GLA run up to the ROM, at one condition and mass case.
+
+    Attributes
+    ----------
+    case : GLACase
+    system : AeroelasticSystem
+    eq : Equilibrium
+    lin : LinearModel
+        Full linear model at ``eq``.
+    rom : ReducedModel
+    lin_r : LinearModel
+        The linear model the ROM was projected from (free flight: positions dropped); the
+        one the full-order linear loops simulate.
+    condition : Mapping
+        Speed, rho, gravity (aoa of a clamped wing), surface, equilibrium figures, mass case.
+    rom_info : Mapping
+        ROM record (:func:`rom_for`), stability of the equilibrium and the ROM, ROM errors.
+    timings : Mapping[str, float]
+        Wall times [s].
+    warnings : tuple of str
+    """
+
+    case: GLACase
+    system: AeroelasticSystem
+    eq: Equilibrium
+    lin: Any
+    rom: Any
+    lin_r: Any
+    condition: Mapping[str, Any]
+    rom_info: Mapping[str, Any]
+    timings: Mapping[str, float] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def surface_index(self) -> int:
+        return self.system.surface_names.index(self.condition["surface"])
+
+    @property
+    def gust_delays(self) -> np.ndarray:
+        """Each strip's gust arrival delay after the most forward strip [s]."""
+        x = np.asarray(self.system.strip_le_x, dtype=float)
+        return (x - x.min()) / self.eq.speed
+
+
+def prepare(case: GLACase, *, mass=None, log: Callable[[str], None] = print) -> GLASetup:
+    """Build, trim, linearise and reduce ``case`` (the first stages of :func:`run_gla`).
+
+    ``mass``: a :class:`casgla.sweep.MassCase` applied to the aircraft before the system
+    is built (None: the nominal aircraft).
+    """
+    times: dict[str, float] = {}
+    t0 = time.perf_counter()
+    ac = load_aircraft(case.model, elements_scale=case.elements_scale)
+    if mass is not None:
+        ac = mass.apply(ac)
+    system = build_system(ac, family=case.family)
+    cond = _condition(case, system)
+    times["build"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    eq = system.equilibrium(**{k: cond[k] for k in ("speed", "rho", "gravity", "aoa")
+                               if k in cond})
+    lin = system.linearise(eq)
+    times["equilibrium_linearise"] = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    rom, lin_r, rinfo = rom_for(system, eq, lin, n_structural=case.n_structural,
+                                n_gust=case.n_gust, n_aero=case.n_aero, band=case.rom_band,
+                                rigid_modes=case.rigid_modes)
+    times["rom"] = time.perf_counter() - t1
+    stab, warns = _stability(system, lin_r, rom)
+    x_le = np.asarray(system.strip_le_x, dtype=float)
+    isurf = system.surface_names.index(cond["surface"])
+    err = _rom_errors(rom, lin_r, isurf, (x_le - x_le.min()) / eq.speed)
+    cond.update({"aoa_equilibrium": eq.aoa, "mass": None if mass is None else mass.name,
+                 **{k: v for k, v in eq.info.items() if isinstance(v, int | float | str)}})
+    info = {"m": int(rom.m), "n_full": int(lin.n), **err, **rinfo, **stab}
+    log(f"{ac.name} ({system.family}{'' if mass is None else ', mass ' + mass.name}): "
+        f"U = {eq.speed:g} m/s, rho = {eq.rho:g} kg/m^3, alpha = {np.rad2deg(eq.aoa):.3f} "
+        f"deg; ROM m = {rom.m} of {lin.n} (tip FRF error gust "
+        f"{100 * err['frf_tip_gust_max_rel_error']:.2f} %, flap "
+        f"{100 * err['frf_tip_flap_max_rel_error']:.2f} %)")
+    for w in warns:
+        log(f"  WARNING: {w}")
+    return GLASetup(case, system, eq, lin, rom, lin_r, MappingProxyType(cond),
+                    MappingProxyType(info), MappingProxyType(times), tuple(warns))
+
+
+def make_designs(setup: GLASetup, methods: Sequence[str] | None = None, *,
+                 log: Callable[[str], None] = print) -> dict[str, GLADesign]:
+    """The H∞ designs of :func:`run_gla` on ``setup``'s ROM (the case's ``Kc``, gust
+    weight and delays). ``methods`` default: the case's; ``"constrained"`` needs the
+    case's ``delta_max`` and ``rate_max`` (run_gla derives them from a 1-cos run)."""
+    case = setup.case
+    methods = tuple(case.methods if methods is None else methods)
+    for m in methods:
+        if m not in METHODS:
+            raise ValueError(f"methods: unknown method {m!r}; choose from {METHODS}")
+    U = setup.eq.speed
+    dkw = {"surface": setup.condition["surface"], "Kc": case.Kc,
+           "surface_names": setup.system.surface_names,
+           "gust_delays": setup.gust_delays if case.gust_delays else None,
+           "gust_weight": case.gust_weight, "speed": U, "length_scale": case.length_scale}
+    out: dict[str, GLADesign] = {}
+    for meth in methods:
+        t0 = time.perf_counter()
+        if meth == "riccati":
+            strat = Riccati(regularise=RICCATI_EPS)
+        elif meth == "lmi":
+            strat = LMI()
+        else:
+            if case.delta_max is None or case.rate_max is None:
+                raise ValueError("delta_max, rate_max: the constrained design needs both flap "
+                                 "limits here [rad, rad/s] (run_gla derives them)")
+            amp = case.amplitude if case.amplitude is not None \
+                else case.amplitude_fraction * U
+            strat = ConstrainedLMI(delta_max=case.delta_max, rate_max=case.rate_max,
+                                   gust_energy=3.0 * amp**2 * case.duration / 8.0)
+        out[meth] = design(setup.rom, method=strat, **dkw)
+        log(f"  design {meth}: gamma verified {out[meth].gamma:.5g}, order "
+            f"{out[meth].controller.order} ({time.perf_counter() - t0:.1f} s)")
+    return out
