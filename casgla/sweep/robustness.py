@@ -48,7 +48,7 @@ __all__ = ["DiskMargin", "EnvelopePoint", "EnvelopeResult", "LoopStability",
            "flap_loop_response", "frequency_peak", "performance_response"]
 
 #: Default frequency grid of the margins and norms [rad/s].
-DEFAULT_OMEGA = (1e-2, 3e2, 600)
+DEFAULT_OMEGA = (1e-2, 1e3, 800)
 
 
 # --------------------------------------------------------------------------------------
@@ -361,6 +361,10 @@ def evaluate_point(design, setup, *, label: str = "", gradients=None, amplitude=
     if cl.stable:
         gamma, wg = frequency_peak(performance_response(design, lin, delays), w)
         disk = disk_margin(flap_loop_response(design, lin), w)
+        for what, x in (("gamma", wg), ("the smallest disk", disk.frequency)):
+            if x <= w[0] * (1 + 1e-9) or x >= w[-1] * (1 - 1e-9):
+                warns.append(f"{what} is attained at the end of the frequency grid "
+                             f"({x:.4g} rad/s; grid {w[0]:.3g}-{w[-1]:.3g} rad/s): widen it")
     else:
         warns.append(f"closed loop UNSTABLE: {cl.n_unstable} eigenvalue(s) in the right "
                      f"half-plane, max Re {cl.max_real:.4g} 1/s")
@@ -395,6 +399,8 @@ class EnvelopeResult:
     design_condition : Mapping
         Design point (speed, rho, mass, method, Kc, ROM γ, order).
     points : tuple of EnvelopePoint
+    omega : (float, float, int)
+        Frequency grid of γ and the margins: first, last [rad/s], number of points.
     timings : Mapping[str, float]
     warnings : tuple of str
     """
@@ -402,12 +408,13 @@ class EnvelopeResult:
     model: str
     design_condition: Any
     points: tuple[EnvelopePoint, ...]
+    omega: tuple[float, float, int] = DEFAULT_OMEGA
     timings: Any = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
 
     def table(self) -> str:
         head = (f"{'point':<18} {'U':>5} {'mass':<10} {'OL':>4} {'CL':>4} {'max Re CL':>10} "
-                f"{'gamma OL':>9} {'gamma CL':>9} {'DM alpha':>8} {'DGM [dB]':>15} "
+                f"{'gamma OL':>9} {'gamma CL':>9} {'at w':>7} {'DM alpha':>8} {'DGM [dB]':>15} "
                 f"{'DPM':>6} {'tip OL':>7} {'tip CL':>7} {'red.%':>6} {'M CL':>9}")
         lines = [head]
         for p in self.points:
@@ -424,6 +431,7 @@ class EnvelopeResult:
                 f"{'yes' if p.open_loop.stable else 'NO':>4} "
                 f"{'yes' if p.closed_loop.stable else 'NO':>4} {p.closed_loop.max_real:10.3g} "
                 f"{f(p.gamma_open, '9.4f')} {f(p.gamma, '9.4f')} "
+                f"{f(p.gamma_frequency, '7.3g')} "
                 f"{f(None if d is None else d.alpha, '8.3f')} {gm:>15} "
                 f"{f(None if d is None else d.phase_margin, '6.1f')} "
                 f"{f(po.get('tip_z'), '7.3f')} {f(pc.get('tip_z'), '7.3f')} {red:6.1f} "
@@ -446,6 +454,7 @@ class EnvelopeResult:
                 "peaks": {k: dict(v) for k, v in p.peaks.items()},
                 "wall_time": p.wall_time, "warnings": list(p.warnings)})
         return {"model": self.model, "design_condition": dict(self.design_condition),
+                "omega": list(self.omega),
                 "points": pts, "timings": dict(self.timings), "warnings": list(self.warnings)}
 
 
@@ -492,5 +501,7 @@ def envelope(model: str = "uav", *, speeds: Sequence[float] | None = None,
             f"{'-' if dm is None else f'{dm.alpha:.3f} ({dm.phase_margin:.1f} deg)'} "
             f"({times[label]:.1f} s)")
         warns += [f"{label}: {w}" for w in st.warnings + p.warnings]
+    w = _omega(omega)
     return EnvelopeResult(model, MappingProxyType(_condition_of(setup0, d, method)),
-                          tuple(points), MappingProxyType(times), tuple(dict.fromkeys(warns)))
+                          tuple(points), (float(w[0]), float(w[-1]), int(w.size)),
+                          MappingProxyType(times), tuple(dict.fromkeys(warns)))
