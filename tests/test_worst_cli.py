@@ -53,6 +53,7 @@ def test_robustness_command(tmp_path, capsys):
     assert [p["label"] for p in data["points"]] == ["U=18", "U=20", "mass=heavy"]
     for p in data["points"]:
         assert p["closed_loop"]["stable"] and p["disk_margin"]["alpha"] > 0
+        assert p["closed_loop"]["unstable"] == []
         assert p["gamma"] > 0 and p["peaks"]["closed"]["tip_z"] > 0
     assert "mass_x" not in capsys.readouterr().err
 

@@ -252,12 +252,17 @@ class LoopStability:
     Attributes
     ----------
     stable : bool
+        No eigenvalue right of its round-off bound.
     max_real : float
-        Largest real part of the finite eigenvalues [1/s].
+        Largest real part of the finite eigenvalues resolved beyond round-off [1/s].
     n_unstable : int
-        Eigenvalues to the right of their own round-off bound.
+        Eigenvalues to the right of their own round-off bound (one per conjugate pair).
     unstable : tuple of complex
         Those eigenvalues [1/s] (at most 10, the largest real parts first).
+    lateral : tuple of complex
+        Free flight: the unstable eigenvalues whose modes are lateral (side velocity, roll
+        and yaw rate dominate; :func:`casgla.gla.pipeline._lateral`) and are eigenvalues of
+        the open loop too: the symmetric flap loop neither excites nor changes them.
     method : str
     """
 
@@ -265,23 +270,50 @@ class LoopStability:
     max_real: float
     n_unstable: int
     unstable: tuple[complex, ...]
+    lateral: tuple[complex, ...]
     method: str
 
+    @property
+    def symmetric_stable(self) -> bool:
+        """Stable but for the lateral modes the symmetric loop does not affect."""
+        return self.n_unstable == len(self.lateral)
 
-def closed_loop_stability(design, lin, *, closed: bool = True) -> LoopStability:
-    """Stability of the full-order loop ``E_a X' = A_a X`` (see the module docstring)."""
+
+def _pencil_check(Ea, Aa, what: str):
     from casgla.diagnostics import equilibrium_stability
-    from casgla.gla.linear import descriptor_loop
-
-    Ea, Aa, *_ = descriptor_loop(design, lin, closed=closed)
 
     class _Pencil:
         A, E, n = Aa, Ea, Aa.shape[0]
 
-    chk = equilibrium_stability(_Pencil, what="the closed loop" if closed else "the open loop")
-    un = sorted((complex(v) for v in chk.unstable), key=lambda v: -v.real)
+    chk = equilibrium_stability(_Pencil, what=what)
+    return chk, sorted((complex(v) for v in chk.unstable), key=lambda v: -v.real)
+
+
+def closed_loop_stability(design, lin, *, closed: bool = True, system=None) -> LoopStability:
+    """Stability of the full-order loop ``E_a X' = A_a X`` (see the module docstring).
+
+    ``system`` (free flight): classify the unstable modes that are lateral open-loop
+    modes (:attr:`LoopStability.lateral`)."""
+    from casgla.gla.linear import descriptor_loop
+
+    Ea, Aa, *_ = descriptor_loop(design, lin, closed=closed)
+    chk, un = _pencil_check(Ea, Aa, "the closed loop" if closed else "the open loop")
+    lateral: list[complex] = []
+    if un and system is not None and system.family == "flight":
+        from casgla.gla.pipeline import _lateral
+
+        if closed:
+            E0, A0, *_ = descriptor_loop(design, lin, closed=False)
+            _, un0 = _pencil_check(E0, A0, "the open loop")
+        else:
+            un0 = un
+        for lam in un:
+            # the same eigenvalue in open loop (to round-off of the two pencils)
+            twin = [mu for mu in un0 if abs(mu - lam) <= 1e-6 * max(1.0, abs(lam))]
+            if twin and _lateral(system, lin, twin[0]):
+                lateral.append(lam)
     return LoopStability(len(un) == 0, float(chk.max_real), len(un), tuple(un[:10]),
-                         chk.method)
+                         tuple(lateral), chk.method)
 
 
 # --------------------------------------------------------------------------------------
@@ -349,16 +381,21 @@ def evaluate_point(design, setup, *, label: str = "", gradients=None, amplitude=
     if design.gust_model.get("weight", "none") not in ("none", None):
         warns.append("the design's gust weight is not applied in gamma (unweighted gust)")
     w = _omega(omega)
-    ol = closed_loop_stability(design, lin, closed=False)
-    cl = closed_loop_stability(design, lin, closed=True)
+    ol = closed_loop_stability(design, lin, closed=False, system=setup.system)
+    cl = closed_loop_stability(design, lin, closed=True, system=setup.system)
+    for nm, chk in (("open", ol), ("closed", cl)):
+        if chk.lateral:
+            warns.append(f"{nm} loop: {len(chk.lateral)} unstable lateral mode(s) (largest "
+                         f"{chk.lateral[0].real:.4g} {chk.lateral[0].imag:+.4g}i 1/s), not "
+                         f"excited or changed by the symmetric gust and flap loop")
     delays = setup.gust_delays
     gamma = wg = gamma_o = None
     disk = None
-    if ol.stable:
+    if ol.symmetric_stable:
         gamma_o, _ = frequency_peak(performance_response(design, lin, delays, closed=False), w)
     else:
         warns.append(f"open loop unstable (max Re {ol.max_real:.4g} 1/s)")
-    if cl.stable:
+    if cl.symmetric_stable:
         gamma, wg = frequency_peak(performance_response(design, lin, delays), w)
         disk = disk_margin(flap_loop_response(design, lin), w)
         for what, x in (("gamma", wg), ("the smallest disk", disk.frequency)):
@@ -375,7 +412,7 @@ def evaluate_point(design, setup, *, label: str = "", gradients=None, amplitude=
     peaks: dict[str, dict[str, float]] = {}
     for lp, ctrl, closed in (("open", OpenLoop(design.surface, design.measurement), False),
                              ("closed", design, True)):
-        if (closed and not cl.stable) or (not closed and not ol.stable):
+        if not (cl if closed else ol).symmetric_stable:
             continue
         p = linear_gust_peaks(ctrl, lin, fam, closed=closed)
         peaks[lp] = {}
@@ -387,6 +424,25 @@ def evaluate_point(design, setup, *, label: str = "", gradients=None, amplitude=
                          str(setup.condition.get("mass") or "nominal"), ol, cl, gamma, wg,
                          gamma_o, disk, MappingProxyType(peaks), time.perf_counter() - t0,
                          tuple(warns))
+
+
+def _flag(chk: LoopStability) -> str:
+    """``yes`` stable, ``lat`` stable but for lateral modes the loop does not affect,
+    ``NO`` unstable."""
+    return "yes" if chk.stable else ("lat" if chk.symmetric_stable else "NO")
+
+
+_FLAG_WORD = {"yes": "stable", "lat": "stable but for lateral mode(s)", "NO": "UNSTABLE"}
+
+
+def _stab_dict(chk: LoopStability) -> dict[str, Any]:
+    def c(v):
+        return [float(np.real(v)), float(np.imag(v))]
+
+    return {"stable": chk.stable, "symmetric_stable": chk.symmetric_stable,
+            "max_real": chk.max_real, "n_unstable": chk.n_unstable,
+            "unstable": [c(v) for v in chk.unstable], "lateral": [c(v) for v in chk.lateral],
+            "method": chk.method}
 
 
 @dataclass(frozen=True)
@@ -428,8 +484,8 @@ class EnvelopeResult:
 
             lines.append(
                 f"{p.label:<18} {p.speed:5.1f} {p.mass:<10} "
-                f"{'yes' if p.open_loop.stable else 'NO':>4} "
-                f"{'yes' if p.closed_loop.stable else 'NO':>4} {p.closed_loop.max_real:10.3g} "
+                f"{_flag(p.open_loop):>4} {_flag(p.closed_loop):>4} "
+                f"{p.closed_loop.max_real:10.3g} "
                 f"{f(p.gamma_open, '9.4f')} {f(p.gamma, '9.4f')} "
                 f"{f(p.gamma_frequency, '7.3g')} "
                 f"{f(None if d is None else d.alpha, '8.3f')} {gm:>15} "
@@ -444,7 +500,7 @@ class EnvelopeResult:
             d = p.disk
             pts.append({
                 "label": p.label, "speed": p.speed, "rho": p.rho, "mass": p.mass,
-                "open_loop": p.open_loop.__dict__, "closed_loop": p.closed_loop.__dict__,
+                "open_loop": _stab_dict(p.open_loop), "closed_loop": _stab_dict(p.closed_loop),
                 "gamma": p.gamma, "gamma_frequency": p.gamma_frequency,
                 "gamma_open": p.gamma_open,
                 "disk_margin": None if d is None else {
@@ -495,7 +551,7 @@ def envelope(model: str = "uav", *, speeds: Sequence[float] | None = None,
         times[label] = time.perf_counter() - t1
         points.append(p)
         dm = p.disk
-        log(f"  {label}: closed loop {'stable' if p.closed_loop.stable else 'UNSTABLE'} "
+        log(f"  {label}: closed loop {_FLAG_WORD[_flag(p.closed_loop)]} "
             f"(max Re {p.closed_loop.max_real:.4g} 1/s), gamma "
             f"{'-' if p.gamma is None else f'{p.gamma:.4f}'}, disk margin "
             f"{'-' if dm is None else f'{dm.alpha:.3f} ({dm.phase_margin:.1f} deg)'} "
