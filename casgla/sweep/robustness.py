@@ -290,26 +290,26 @@ def _pencil_check(Ea, Aa, what: str):
 
 
 def closed_loop_stability(design, lin, *, closed: bool = True, system=None) -> LoopStability:
-    """Stability of the full-order loop ``E_a X' = A_a X`` (see the module docstring).
+    """Stability of the full-order loop ``E_a X' = A_a X`` (see the module docstring);
+    ``closed=False``: of the linear model itself (``E dx' = A dx``, the flap held at trim).
 
     ``system`` (free flight): classify the unstable modes that are lateral open-loop
     modes (:attr:`LoopStability.lateral`)."""
     from casgla.gla.linear import descriptor_loop
 
-    Ea, Aa, *_ = descriptor_loop(design, lin, closed=closed)
-    chk, un = _pencil_check(Ea, Aa, "the closed loop" if closed else "the open loop")
+    ol_chk, ol_un = _pencil_check(sp.csc_matrix(lin.E), sp.csc_matrix(lin.A), "the open loop")
+    if closed:
+        Ea, Aa, *_ = descriptor_loop(design, lin, closed=True)
+        chk, un = _pencil_check(Ea, Aa, "the closed loop")
+    else:
+        chk, un = ol_chk, ol_un
     lateral: list[complex] = []
     if un and system is not None and system.family == "flight":
         from casgla.gla.pipeline import _lateral
 
-        if closed:
-            E0, A0, *_ = descriptor_loop(design, lin, closed=False)
-            _, un0 = _pencil_check(E0, A0, "the open loop")
-        else:
-            un0 = un
         for lam in un:
             # the same eigenvalue in open loop (to round-off of the two pencils)
-            twin = [mu for mu in un0 if abs(mu - lam) <= 1e-6 * max(1.0, abs(lam))]
+            twin = [mu for mu in ol_un if abs(mu - lam) <= 1e-6 * max(1.0, abs(lam))]
             if twin and _lateral(system, lin, twin[0]):
                 lateral.append(lam)
     return LoopStability(len(un) == 0, float(chk.max_real), len(un), tuple(un[:10]),
@@ -403,8 +403,11 @@ def evaluate_point(design, setup, *, label: str = "", gradients=None, amplitude=
                 warns.append(f"{what} is attained at the end of the frequency grid "
                              f"({x:.4g} rad/s; grid {w[0]:.3g}-{w[-1]:.3g} rad/s): widen it")
     else:
+        sym = [v for v in cl.unstable if v not in cl.lateral]
         warns.append(f"closed loop UNSTABLE: {cl.n_unstable} eigenvalue(s) in the right "
-                     f"half-plane, max Re {cl.max_real:.4g} 1/s")
+                     f"half-plane, max Re {cl.max_real:.4g} 1/s; not lateral: " + ", ".join(
+                         f"{v.real:.4g} {v.imag:+.4g}i (time to double "
+                         f"{math.log(2) / v.real:.3g} s)" for v in sym[:4]))
     H = np.linspace(9.0, 107.0, 21) if gradients is None else np.asarray(gradients, float)
     rule = amplitude_rule(amplitude, rho=setup.eq.rho)
     fam = GustFamily(H, rule(H), setup.eq.speed, setup.system.strip_le_x, dt=dt,
