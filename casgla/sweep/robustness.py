@@ -394,7 +394,9 @@ def evaluate_point(design, setup, *, label: str = "", gradients=None, amplitude=
     if ol.symmetric_stable:
         gamma_o, _ = frequency_peak(performance_response(design, lin, delays, closed=False), w)
     else:
-        warns.append(f"open loop unstable (max Re {ol.max_real:.4g} 1/s)")
+        warns.append("open loop unstable (not lateral): " + ", ".join(
+            f"{v.real:.4g} {v.imag:+.4g}i (time to double {math.log(2) / v.real:.3g} s)"
+            for v in [u for u in ol.unstable if u not in ol.lateral][:4]))
     if cl.symmetric_stable:
         gamma, wg = frequency_peak(performance_response(design, lin, delays), w)
         disk = disk_margin(flap_loop_response(design, lin), w)
