@@ -9,8 +9,9 @@ family shares them and the gusts are the columns of one right-hand side:
   discretised once, exactly for an input linear between samples (first-order hold, as
   ``lsim``), then one recurrence over time with the gusts as columns;
 * :func:`linear_gust_peaks`: the full-order descriptor loop's response to a unit ramp
-  gust field by the fixed-step BDF2 of :func:`casgla.gla.simulate_linear` (one
-  simulation), then every gust as a convolution of its slope changes with it.
+  gust field by the fixed-step BDF2 of :func:`casgla.gla.simulate_linear`, started from
+  rest (one simulation, one LU factorisation), then every gust as a convolution of its
+  slope changes with it.
 
 Each strip meets the gust at its own time (``x_le - x_ref``)/U, as in
 :class:`casgla.gust.GustField`. The peak of a response is taken over its own record: from
@@ -282,11 +283,16 @@ def linear_gust_peaks(design, lin, family: GustFamily, *, closed: bool = True,
     The loop is linear and time-invariant, and every strip meets the same gust profile
     ``g(t)`` with its own delay. So one full-order simulation suffices: the response ``r``
     to a unit *ramp* field (``g = t`` for t >= 0, each strip with its delay) by the BDF2 of
-    :func:`casgla.gla.simulate_linear` (step ``h = dt / substeps``); a gust sampled at the
-    steps and linear between them is the ramp sum ``g(t) = sum_k c_k (t - t_k)_+`` with the
-    slope changes ``c_k = (g_{k+1} - 2 g_k + g_{k-1}) / h``, and its response is the
-    convolution ``y_n = sum_k c_k r_{n-k}`` (exact for the discrete scheme: BDF2 with
-    fixed steps is itself linear and shift-invariant).
+    :func:`casgla.gla.simulate_linear` (step ``h = dt / substeps``) from rest
+    (``X_{-1} = X_0 = 0``: the steps a gust meets once it arrives in ``simulate_linear``,
+    whose first, backward-Euler, step sees no gust when ``t_before > h``); a gust sampled
+    at the steps and linear between them is the ramp sum ``g(t) = sum_k c_k (t - t_k)_+``
+    with the slope changes ``c_k = (g_{k+1} - 2 g_k + g_{k-1}) / h``, and its response is
+    the convolution ``y_n = sum_k c_k r_{n-k}``: exact for the discrete scheme (BDF2 with
+    fixed steps is linear and shift-invariant). The aft strips see the gust delayed by a
+    non-integer number of steps, so the batched input is the 1-cos interpolated linearly
+    between the steps: it differs from the sampled 1-cos by at most
+    ``A (pi U h / H)^2 / 16``.
 
     Parameters
     ----------
