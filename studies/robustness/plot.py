@@ -33,10 +33,19 @@ def plot(s: dict, path: Path) -> None:
     x = np.arange(len(pts))
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
     a = ax[0, 0]
-    mr = [p["closed_loop"]["max_real"] for p in pts]
-    a.bar(x, mr, color=["C2" if p["closed_loop"]["stable"] else "C3" for p in pts])
+    # the largest real part of an unstable eigenvalue that is not a lateral mode the
+    # symmetric loop shares with the open loop (0: none), open and closed loop
+    for k, (key, col) in enumerate((("open_loop", "C0"), ("closed_loop", "C3"))):
+        mr = []
+        for p in pts:
+            lat = {tuple(v) for v in p[key]["lateral"]}
+            sym = [v[0] for v in p[key]["unstable"] if tuple(v) not in lat]
+            mr.append(max(sym, default=0.0))
+        a.bar(x + (k - 0.5) * 0.38, mr, width=0.38, color=col,
+              label=key.replace("_", " "))
     a.axhline(0, color="k", lw=0.8)
-    a.set_ylabel("closed loop: max Re λ [1/s]")
+    a.set_ylabel("unstable non-lateral mode: Re λ [1/s]")
+    a.legend(fontsize=7)
     a = ax[0, 1]
     a.plot(x, [_v(p["gamma_open"]) for p in pts], "o-", label="open loop")
     a.plot(x, [_v(p["gamma"]) for p in pts], "s-", label="closed loop (full linear)")
