@@ -502,13 +502,39 @@ class GLASetup:
     times: dict
     loops: dict = field(default_factory=dict)
 
+    @property
+    def lin_r(self) -> Any:
+        """Alias of ``lin_rom``."""
+        return self.lin_rom
 
-def prepare(case: GLACase, *, log: Callable[[str], None] = print) -> GLASetup:
-    """Model, equilibrium, linearisation, ROM (with its checks) and gusts of ``case``."""
+    @property
+    def timings(self) -> dict:
+        """Alias of ``times``."""
+        return self.times
+
+    @property
+    def surface_index(self) -> int:
+        """Column of the GLA surface among the system's control surfaces."""
+        return self.system.surface_names.index(self.condition["surface"])
+
+    @property
+    def gust_delays(self) -> np.ndarray:
+        """Each strip's gust arrival delay after the most forward strip [s]."""
+        x = np.asarray(self.system.strip_le_x, dtype=float)
+        return (x - x.min()) / self.eq.speed
+
+
+def prepare(case: GLACase, *, mass=None, log: Callable[[str], None] = print) -> GLASetup:
+    """Model, equilibrium, linearisation, ROM (with its checks) and gusts of ``case``.
+
+    ``mass``: a :class:`casgla.sweep.MassCase` applied to the aircraft before the system is
+    built (None: the nominal aircraft)."""
     times: dict[str, float] = {}
     warns: list[str] = []
     t0 = time.perf_counter()
     ac = load_aircraft(case.model, elements_scale=case.elements_scale)
+    if mass is not None:
+        ac = mass.apply(ac)
     system = build_system(ac, family=case.family)
     cond = _condition(case, system)
     times["build"] = time.perf_counter() - t0
@@ -528,8 +554,9 @@ def prepare(case: GLACase, *, log: Callable[[str], None] = print) -> GLASetup:
     x_le = np.asarray(system.strip_le_x, dtype=float)
     rom_err = _rom_errors(rom, lin_r, isurf, (x_le - x_le.min()) / eq.speed)
     lam = np.linalg.eigvals(np.asarray(rom.A))
-    cond.update({"aoa_equilibrium": eq.aoa, **{k: v for k, v in eq.info.items()
-                                               if isinstance(v, int | float | str | dict)}})
+    cond.update({"aoa_equilibrium": eq.aoa, "mass": None if mass is None else mass.name,
+                 **{k: v for k, v in eq.info.items()
+                    if isinstance(v, int | float | str | dict)}})
     log(f"{ac.name} ({system.family}): {ac.n_elements} elements, {system.assembled.layout.n_x} "
         f"states; U = {eq.speed:g} m/s, rho = {eq.rho:g} kg/m^3, alpha = "
         f"{np.rad2deg(eq.aoa):.3f} deg, g = {eq.gravity:g} m/s^2; static tip z = "
@@ -569,12 +596,15 @@ def prepare(case: GLACase, *, log: Callable[[str], None] = print) -> GLASetup:
                     times)
 
 
-def make_designs(setup: GLASetup, methods: Sequence[str], *, Kc: float | None = None,
-                 log: Callable[[str], None] = print) -> dict[str, GLADesign]:
-    """The H∞ designs ``methods`` on the setup's ROM (``Kc`` overrides the case's). The
+def make_designs(setup: GLASetup, methods: Sequence[str] | None = None, *,
+                 Kc: float | None = None, log: Callable[[str], None] = print
+                 ) -> dict[str, GLADesign]:
+    """The H∞ designs ``methods`` (default: the case's) on the setup's ROM (``Kc``
+    overrides the case's). The
     constrained design's default limits come from the LMI design's ROM peaks under the
     1-cos gust (``case.limit_fraction`` of them)."""
     case, rom = setup.case, setup.rom
+    methods = tuple(case.methods if methods is None else methods)
     dkw = dict(setup.design_options)
     if Kc is not None:
         dkw["Kc"] = float(Kc)
@@ -791,3 +821,4 @@ def table(run: GLARun, models: Sequence[str] = ("nonlinear",)) -> str:
                              f"{np.rad2deg(np.abs(o['pitch']).max()):.3f} deg, dn_z "
                              f"{np.abs(o.get('load_factor', np.zeros(1))).max():.4f}")
     return "\n".join(lines)
+
