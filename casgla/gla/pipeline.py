@@ -286,11 +286,12 @@ def rom_for(system: AeroelasticSystem, eq: Equilibrium, lin, *,
     projected from (positions dropped in free flight). The options are those of
     :class:`GLACase` (None: the family's defaults, :data:`ROM_DEFAULTS`).
     """
-    from casgla.rom import reduce
+    from casgla.rom import ReductionError, reduce
 
     dflt = ROM_DEFAULTS[system.family]
     n_s = dflt["n_structural"] if n_structural is None else int(n_structural)
     band = band if band is not None else dflt["band"]
+    n_gust_given = n_gust is not None
     n_gust = dflt["n_gust"] if n_gust is None else n_gust
     select = dflt["select"]
     info: dict[str, Any] = {}
@@ -311,7 +312,16 @@ def rom_for(system: AeroelasticSystem, eq: Equilibrium, lin, *,
           "targets": targets, "cluster_rtol": dflt["cluster_rtol"]}
     if band is not None:
         kw["band"] = band
-    rom = reduce(lin_r, **kw)
+    try:
+        rom = reduce(lin_r, **kw)
+    except ReductionError as exc:
+        # the family's default number of gust modes is an upper bound: a wing whose strips
+        # share one lag (an unswept, untapered flying wing) has fewer clusters
+        if n_gust_given or kw["n_gust"] is None or "gust-mode clusters" not in str(exc):
+            raise
+        kw["n_gust"] = None
+        rom = reduce(lin_r, **kw)
+        info["n_gust_note"] = f"{exc}; every participating cluster kept instead"
     return rom, lin_r, info
 
 
