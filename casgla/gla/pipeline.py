@@ -732,6 +732,18 @@ def evaluate(setup: GLASetup, designs: Mapping[str, GLADesign], *, nonlinear: bo
             if peak > d.limits[0] * (1 + 1e-3):
                 warns.append(f"{g} {m} {k}: the flap exceeds its limit "
                              f"({np.rad2deg(peak):.3f} > {np.rad2deg(d.limits[0]):.3f} deg)")
+    for (g, m, k), r in responses.items():
+        # the nonlinear loop far from the linear one: the linear design no longer describes
+        # it (large rigid-body motion, a departure); said, never left to the table
+        lin = responses.get((g, "linear", k))
+        if m != "nonlinear" or lin is None or lin.t.shape != r.t.shape:
+            continue
+        ref = float(np.abs(lin.tip_z).max())
+        dev = float(np.abs(r.tip_z - lin.tip_z).max())
+        if ref > 0 and dev > 0.5 * ref:
+            warns.append(f"{g} nonlinear {k}: the nonlinear loop departs from the linear one "
+                         f"(tip difference {dev:.3g} m against a linear peak {ref:.3g} m): "
+                         f"the loop leaves the range its design describes")
     for (g, m, k), mt in mets.items():
         if mt.tip_peak_reduction < 0 and g == "one_minus_cosine":
             warns.append(f"{g} {m} {k}: the controller increases the peak tip deflection "

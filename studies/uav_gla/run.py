@@ -101,7 +101,11 @@ def paper(model: str, quick: bool, out: Path) -> dict:
 
 
 def weighted(model: str, quick: bool, out: Path) -> dict:
-    run = run_gla(_case(model, quick, gust_weight="von_karman", Kc=0.03))
+    # Riccati and LMI: the constrained LMI on this weighted plant had not finished after
+    # 20 min (2 shared cores); the constrained variant is studied in part "paper" and in
+    # studies/constrained_actuator
+    run = run_gla(_case(model, quick, gust_weight="von_karman", Kc=0.03,
+                        methods=("riccati", "lmi")))
     data = _save_run(run, out, "weighted")
     data["checks"] = _checks(run)
     return data
