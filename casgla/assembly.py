@@ -141,12 +141,23 @@ class AssembledDAE:
     lift_axis: str
     _expand: Callable[[], ca.Function] = field(repr=False, compare=False)
     info: dict[str, Any] = field(default_factory=dict)
+    _expand_strips: Callable[[], ca.Function] | None = field(default=None, repr=False,
+                                                             compare=False)
 
     @cached_property
     def expanded(self) -> ca.Function:
         """``residual`` as one SX function of the same arguments (VM kernels, built on first
         use): for symbolic work such as higher derivatives."""
         return self._expand()
+
+    @cached_property
+    def strip_outputs_sx(self) -> ca.Function:
+        """``strip_outputs`` as one SX function (VM kernels, built on first use): the
+        compiled auxiliary outputs carry no derivatives; this one does (e.g. the exact
+        linearisation of the hinge moments, :mod:`casgla.hinge`)."""
+        if self._expand_strips is None:
+            raise ValueError("strip_outputs_sx: this assembly has no expandable strip outputs")
+        return self._expand_strips()
 
     def jacobian_csc(self, x, z, u, wg, par) -> sp.csc_matrix:
         """Numeric Jacobian as a SciPy CSC matrix."""
@@ -469,10 +480,14 @@ def assemble(aircraft: Aircraft, *, free: bool, profile_drag: bool = True,
         Rv = build(False, with_jac=False)[0]
         return ca.Function(f"{nm}_sx", ins, [Rv[:lay.n_x], Rv[lay.n_x:]], in_names,
                            ["ode", "alg"]).expand()
-    if aux_out is None:
-        aux_list = [ca.MX(3, 0)] + [ca.MX(1, 0)] * 5
-    else:
-        aux_list = list(aux_out)
+    def aux_of(aux):
+        return [ca.MX(3, 0)] + [ca.MX(1, 0)] * 5 if aux is None else list(aux)
+
+    aux_list = aux_of(aux_out)
+
+    def expand_strips() -> ca.Function:
+        return ca.Function(f"{nm}_strips_sx", ins, aux_of(build(False, with_jac=False)[2]),
+                           in_names, ["kin", "L", "M", "Mh", "D", "alpha"]).expand()
     strip_outputs = ca.Function(f"{nm}_strips", ins, aux_list, in_names,
                                 ["kin", "L", "M", "Mh", "D", "alpha"])
     resultants = ca.Function(f"{nm}_resultants", ins,
@@ -482,7 +497,7 @@ def assemble(aircraft: Aircraft, *, free: bool, profile_drag: bool = True,
     info = {"parts": {pt.name: pt.v_idx.shape[1] for pt in parts}, "le_x": le_x,
             "jacobian_nnz": int(J.nnz())}
     return AssembledDAE(lay, residual, jac_fn, strip_outputs, resultants, any_c, lift_axis,
-                        expand, info)
+                        expand, info, expand_strips)
 
 
 def _dm(a: sp.spmatrix) -> ca.DM:
