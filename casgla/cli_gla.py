@@ -44,7 +44,12 @@ design gust:
   (Pade) unless --no-gust-delays.
 units:
   --speed m/s, --rho kg/m^3, --aoa deg, --amplitude m/s, --delta-max deg,
-  --rate-max deg/s. Table: reductions 1 - closed/open in %.
+  --rate-max deg/s, --hinge-max N m. Table: reductions 1 - closed/open in %.
+constrained design (docs/control.md, "Actuator limits"):
+  --delta-max, --rate-max and --hinge-max are energy-to-peak bounds: they hold for every
+  gust whose energy (integral of w_g^2) is at most that of the 1-cos gust, on the design
+  ROM. The nonlinear loop applies --delta-max and --rate-max as saturation as well; the
+  hinge moment (increment from the equilibrium) is reported, not saturated.
 output folder DIR (docs/cli.md has the schemas):
   results.json    condition, ROM, designs (verified gamma), metrics per gust/model/method
   responses.npz   time histories, keys GUST__MODEL__METHOD__FIELD
@@ -88,6 +93,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rate-max", type=float, metavar="DEG_S",
                    help="flap-rate limit of the constrained design (same default rule); "
                         "only with --method constrained or all")
+    p.add_argument("--hinge-max", type=float, metavar="NM",
+                   help="hinge-moment limit of the constrained design [N m] (increment of "
+                        "the GLA surface's hinge moment; default: not limited); only with "
+                        "--method constrained or all")
     p.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
     p.add_argument("--gust-weight", choices=("none", "von_karman"), default="none",
                    help="spectral weight of the design gust (default none, the paper's)")
@@ -134,7 +143,7 @@ def _case(args: argparse.Namespace):
     if not (np.isfinite(args.kc) and args.kc > 0):
         raise ValueError(f"--kc: the weight on the flap acceleration must be > 0, got "
                          f"{args.kc}")
-    for nm, unit in (("delta_max", "deg"), ("rate_max", "deg/s")):
+    for nm, unit in (("delta_max", "deg"), ("rate_max", "deg/s"), ("hinge_max", "N m")):
         v = getattr(args, nm)
         if v is None:
             continue
@@ -143,7 +152,14 @@ def _case(args: argparse.Namespace):
                              f"design; it does not apply to --method {args.method} (use "
                              f"--method constrained or all)")
         if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"--{nm.replace('_', '-')}: must be > 0 {unit}, got {v}")
+            raise ValueError(f"--{nm.replace('_', '-')}: must be finite and > 0 {unit}, got "
+                             f"{v}")
+    for nm in ("delta_max", "rate_max"):
+        v = getattr(args, nm)
+        # a flap limit of 90 deg or more is no limit of a trailing-edge flap: a unit slip
+        # (radians given) is far likelier
+        if v is not None and nm == "delta_max" and v >= 90.0:
+            raise ValueError(f"--delta-max: flap limit in degrees must be < 90, got {v}")
     for nm, v, unit in (("speed", args.speed, "m/s"), ("rho", args.rho, "kg/m^3"),
                         ("amplitude", args.amplitude, "m/s")):
         if v is not None and not (np.isfinite(v) and v > 0):
@@ -159,7 +175,8 @@ def _case(args: argparse.Namespace):
                    delta_max=None if args.delta_max is None else float(np.deg2rad(
                        args.delta_max)),
                    rate_max=None if args.rate_max is None else float(np.deg2rad(
-                       args.rate_max)), gust_weight=args.gust_weight,
+                       args.rate_max)), hinge_max=args.hinge_max,
+                   gust_weight=args.gust_weight,
                    gust_delays=not args.no_gust_delays, n_structural=args.n_structural,
                    n_gust=args.n_gust, n_aero=args.n_aero,
                    rigid_modes=not args.no_rigid_modes, **kw)
@@ -201,8 +218,16 @@ def cmd_gla(args: argparse.Namespace) -> int:
           f"sigma {c['sigma']:.4g} m/s (record {c['sigma_record']:.4g} m/s), L = "
           f"{c['length_scale']:g} m, {c['vk_duration']:g} s, seed {c['seed']}")
     if c.get("delta_max") is not None and c.get("rate_max") is not None:
+        hm = c.get("hinge_max")
         print(f"constrained design limits: |delta| <= {np.rad2deg(c['delta_max']):.4g} deg, "
-              f"|delta_dot| <= {np.rad2deg(c['rate_max']):.4g} deg/s")
+              f"|delta_dot| <= {np.rad2deg(c['rate_max']):.4g} deg/s"
+              + ("" if hm is None else f", |hinge moment| <= {hm:.4g} N m")
+              + " (energy-to-peak, for gusts of the 1-cos energy)")
+    cons = run.designs.get("constrained")
+    if cons is not None:
+        for r in (getattr(cons.controller, "diagnostics", {}) or {}).get("limits", []):
+            print(f"  {r.state}: worst-case peak {r.worst_peak:.4g} of limit {r.limit:.4g} "
+                  f"(slack {100 * r.slack:.1f} %{', active' if r.active else ''})")
     for w in run.warnings:
         print(f"warning: {w}")
     for note in run.rom_info.get("notes", []):

@@ -192,7 +192,7 @@ def linear_hinge_moments(system, eq, lin) -> LinearOutputs:
     S = sp.csr_matrix((np.ones(rate.size), (np.arange(rate.size), rate)),
                       shape=(rate.size, lay.n_x))
     # v = H_z S E^-1: one sparse solve with E^T per surface
-    rhs = np.asarray((S.T @ Hz.T))
+    rhs = np.asarray(S.T @ Hz.T)
     lu = spla.splu(sp.csc_matrix(lin.E).T.tocsc())
     v = np.atleast_2d(lu.solve(rhs).T) if rhs.size else np.zeros((Hx.shape[0], lay.n_x))
     ns = lay.n_surfaces

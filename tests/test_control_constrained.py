@@ -273,3 +273,24 @@ def test_constrained_grid_around_the_unconstrained_peaks():
     # δ at or below the unconstrained peak; every one must give a verified design
     P, K0, out = _grid_designs(0, [(3.0, 3.0), (1.0, 1.0), (1.0, 0.5), (0.5, 0.5)])
     _check_grid(P, K0, out)
+
+
+def test_observer_antiwindup_gain_and_saturated_loop(designs):
+    from casgla.control import observer_antiwindup
+
+    P, K0, K1, lin0, dmax, rmax = designs
+    L = observer_antiwindup(K0.system)
+    Ak, Ck = np.asarray(K0.system.A), np.asarray(K0.system.C)
+    # while limited the controller runs on A_K - L C_K: stable by construction
+    assert np.all(np.linalg.eigvals(Ak - np.outer(L, Ck)).real < 0)
+    # without an engaged limit the anti-windup term is zero: the same response
+    free = simulate_saturated(P, K0.system, GUST, antiwindup=L, **SIM)
+    np.testing.assert_allclose(free.delta, lin0.delta, rtol=0, atol=1e-6 * lin0.peak_delta)
+    sat = simulate_saturated(P, K0.system, GUST, delta_max=dmax, rate_max=rmax, antiwindup=L,
+                             **SIM)
+    assert sat.status == "ok" and sat.n_events > 0
+    assert sat.peak_delta <= dmax * (1 + 1e-9) and sat.peak_rate <= rmax * (1 + 1e-9)
+    with pytest.raises(ValueError, match="antiwindup"):
+        simulate_saturated(P, K0.system, GUST, antiwindup=np.ones(2), **SIM)
+    with pytest.raises(ValueError, match="weight"):
+        observer_antiwindup(K0.system, weight=0.0)

@@ -116,13 +116,53 @@ class SaturatedSimulation:
         return float(np.mean(self.limited))
 
 
+def observer_antiwindup(controller: ct.StateSpace, *, weight: float = 1.0) -> np.ndarray:
+    """Observer-type anti-windup gain ``L`` of a single-output controller (Åström &
+    Rundqwist 1989): while the actuator is limited the controller runs as an observer of
+    its own output, ``x_K' = (A_K - L C_K) x_K + (B_K - L D_K) y``, so its states stop
+    integrating a command the flap cannot follow.
+
+    ``L = P C_Kᵀ / r`` with ``P`` the stabilising solution of the filter Riccati equation
+    ``A_K P + P A_Kᵀ - P C_Kᵀ C_K P / r + B_K B_Kᵀ = 0``: the "process noise" enters where
+    the measurement does, and ``r = weight² |C_K B_K|² / |B_K|²`` makes the gain invariant
+    to the controller's state and output scaling. A larger ``weight`` gives a gentler
+    observer (``weight -> inf``: no anti-windup).
+
+    Parameters
+    ----------
+    controller : control.StateSpace
+        One output (``δ̈``), any number of inputs.
+    weight : float
+        Scale of ``r`` [-]; > 0.
+
+    Returns
+    -------
+    ndarray (n_K,)
+    """
+    import scipy.linalg as sl
+
+    if not (np.isfinite(weight) and weight > 0):
+        raise ValueError(f"weight [-]: must be finite and > 0, got {weight}")
+    A, B, C = (np.asarray(m, dtype=float) for m in (controller.A, controller.B, controller.C))
+    if C.shape[0] != 1:
+        raise ValueError(f"controller: one output is required, got {C.shape[0]}")
+    nb = np.linalg.norm(B)
+    r = weight**2 * (np.linalg.norm(C @ B) / nb) ** 2 if nb > 0 else weight**2
+    Q = B @ B.T + 1e-9 * np.linalg.norm(B @ B.T) * np.eye(A.shape[0])
+    P = sl.solve_continuous_are(A.T, C.T, Q, np.array([[r]]))
+    L = (P @ C.T / r).ravel()
+    if not np.all(np.linalg.eigvals(A - np.outer(L, C)).real < 0):
+        raise ValueError("observer_antiwindup: A_K - L C_K is not stable")
+    return L
+
+
 def simulate_saturated(plant: GeneralisedPlant, controller: ct.StateSpace,
                        gust: Mapping[str, Callable[[float], float]], *, t_final: float,
                        rtol: float, atol: float, delta_max: float | None = None,
                        rate_max: float | None = None, n_samples: int = 2001,
                        delta_state: str = "delta", rate_state: str = "delta_dot",
                        method: str = "LSODA", max_step: float | None = None,
-                       max_events: int = 10000) -> SaturatedSimulation:
+                       max_events: int = 10000, antiwindup=None) -> SaturatedSimulation:
     """Simulate ``F_l(P, K)`` from rest with flap magnitude and rate saturation.
 
     Parameters
@@ -147,6 +187,10 @@ def simulate_saturated(plant: GeneralisedPlant, controller: ct.StateSpace,
     max_step : float or None
         Largest integrator step [s] (default ``t_final / 1000``): the plant starts at rest,
         so without it the first step could jump over a gust that starts later.
+    antiwindup : array_like, shape (n_K,), optional
+        Anti-windup gain ``L``: the controller runs ``x_K' = A_K x_K + B_K y
+        + L (u_actual - u_command)`` (zero while no limit is engaged; see
+        :func:`observer_antiwindup`). Default: none.
 
     Returns
     -------
@@ -170,6 +214,10 @@ def simulate_saturated(plant: GeneralisedPlant, controller: ct.StateSpace,
                          "simulation")
     Ak, Bk, Ck, Dk = controller_matrices(plant, controller)
     n, k = plant.n_states, Ak.shape[0]
+    aw = np.zeros(k) if antiwindup is None else np.asarray(antiwindup, dtype=float).ravel()
+    if aw.shape != (k,) or not np.all(np.isfinite(aw)):
+        raise ValueError(f"antiwindup: need {k} finite gains (one per controller state), got "
+                         f"shape {aw.shape}")
     i_d, i_r = plant.state_index(delta_state), plant.state_index(rate_state)
     dmax = np.inf if delta_max is None else float(delta_max)
     rmax = np.inf if rate_max is None else float(rate_max)
@@ -205,7 +253,7 @@ def simulate_saturated(plant: GeneralisedPlant, controller: ct.StateSpace,
                 dx[i_r] = 0.0
             elif rate:
                 dx[i_r] = 0.0
-            return np.concatenate([dx, Ak @ xk + Bk @ y])
+            return np.concatenate([dx, Ak @ xk + Bk @ y + aw * (ua - u)])
 
         return f
 

@@ -39,7 +39,7 @@ from casgla.control import LMI, Controller, GeneralisedPlant, gla_plant, synthes
 from casgla.io import write_json
 
 __all__ = ["GLADesign", "GUST_WEIGHTS", "MAX_DELAY_GROUPS", "ReducedLike", "design",
-           "gust_model", "surface_index"]
+           "gust_model", "hinge_plant_row", "surface_index"]
 
 #: Spectral weights of the design gust (see the module docstring).
 GUST_WEIGHTS = ("none", "von_karman")
@@ -88,6 +88,9 @@ class GLADesign:
         Weights of the design gust on the strips' gust columns [-].
     limits : tuple of (float or None, float or None)
         ``(delta_max [rad], rate_max [rad/s])`` of a constrained design, else (None, None).
+    hinge_max : float or None
+        Hinge-moment limit of a constrained design [N m] (increment from the equilibrium),
+        else None.
     gust_model : Mapping
         How the design gust reaches the strips: delay groups and their Padé delays [s],
         the spectral weight (:func:`gust_model`).
@@ -104,6 +107,7 @@ class GLADesign:
     gust_shape: np.ndarray
     limits: tuple[float | None, float | None] = (None, None)
     gust_model: dict = field(default_factory=dict)
+    hinge_max: float | None = None
 
     @property
     def measurement_name(self) -> str:
@@ -119,7 +123,8 @@ class GLADesign:
         meta = {"gamma": self.gamma, "Kc": self.Kc, "method": self.method,
                 "surface": self.surface, "measurement": self.measurement,
                 "performance": list(self.performance), "gust_shape": self.gust_shape,
-                "limits": list(self.limits), "gust_model": dict(self.gust_model)}
+                "limits": list(self.limits), "gust_model": dict(self.gust_model),
+                "hinge_max": self.hinge_max}
         return write_json(path.with_suffix(".json"), meta, force=True)
 
     @classmethod
@@ -132,7 +137,7 @@ class GLADesign:
                    float(meta["gamma"]), float(meta["Kc"]), meta["method"],
                    int(meta["surface"]), meta["measurement"], tuple(meta["performance"]),
                    np.asarray(meta["gust_shape"], dtype=float), tuple(meta["limits"]),
-                   dict(meta.get("gust_model", {})))
+                   dict(meta.get("gust_model", {})), meta.get("hinge_max"))
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Controller ``(Ak, Bk, Ck, Dk)``: ``xk' = Ak xk + Bk y``, ``δ̈ = Ck xk + Dk y``."""
@@ -244,12 +249,57 @@ def gust_model(Bg: np.ndarray, gust_shape: np.ndarray, *, delays: np.ndarray | N
     return Bgg, F, record
 
 
+def hinge_plant_row(plant: GeneralisedPlant, hinge, surface: int, *, name: str | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """The hinge moment of ``surface`` as an output ``e = c x + d u`` of a GLA design plant.
+
+    Parameters
+    ----------
+    plant : GeneralisedPlant
+        Built by :func:`design` (states ``[q (m), delta, delta_dot, gust filter]``).
+    hinge : casgla.hinge.LinearOutputs
+        Hinge-moment rows on the reduced states (``LinearOutputs.project(rom.V)``).
+    surface : int
+        Index of the driven surface.
+    name : str, optional
+        Row of ``hinge`` (default: the row of ``surface``).
+
+    Returns
+    -------
+    c : ndarray (n_states,)
+        [N m per unit state] (``q`` rows, ``Dc`` on δ, ``Dc1`` on δ̇).
+    d : ndarray (1,)
+        Feedthrough of ``u = δ̈`` [N m s^2/rad].
+
+    Raises
+    ------
+    ValueError
+        If the hinge moment has an instantaneous gust feedthrough (the energy-to-peak gain
+        would be infinite) or the rows do not fit the plant.
+    """
+    i = hinge.index(name) if name is not None else surface
+    m = hinge.C.shape[1]
+    iq = [plant.state_index(f"q_{k}") for k in range(m)]
+    if iq != list(range(m)):
+        raise ValueError(f"hinge: {m} reduced states do not match the plant's states "
+                         f"{plant.states[:m + 2]}...")
+    if np.any(hinge.Dg[i] != 0.0):
+        raise ValueError("hinge: the hinge moment has a direct gust feedthrough; its "
+                         "energy-to-peak bound is infinite")
+    c = np.zeros(plant.n_states)
+    c[:m] = hinge.C[i]
+    c[plant.state_index("delta")] = hinge.Dc[i, surface]
+    c[plant.state_index("delta_dot")] = hinge.Dc1[i, surface]
+    return c, np.array([hinge.Dc2[i, surface]])
+
+
 def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any = None,
            measurement: str = "tip_z", performance: Sequence[str] = ("tip_z",),
            gust_shape: np.ndarray | None = None,
            surface_names: Sequence[str] | None = None,
            gust_delays: np.ndarray | None = None, gust_weight: str = "none",
-           speed: float | None = None, length_scale: float = 750.0) -> GLADesign:
+           speed: float | None = None, length_scale: float = 750.0,
+           hinge=None, hinge_max: float | None = None) -> GLADesign:
     """Synthesise and verify an H∞ GLA controller on a real reduced model.
 
     Parameters
@@ -279,6 +329,12 @@ def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any
         Spectral weight of the design gust (module docstring; the paper's: none).
     speed, length_scale : float
         Flight speed [m/s] and Von Kármán scale [m] of the ``"von_karman"`` weight.
+    hinge : casgla.hinge.LinearOutputs, optional
+        Hinge-moment rows on the reduced states (needed with ``hinge_max``).
+    hinge_max : float, optional
+        Hinge-moment limit [N m] (increment from the equilibrium) added to the peak outputs
+        of a limit strategy (``ConstrainedLMI`` or ``WeightedLimits``,
+        :func:`hinge_plant_row`); > 0.
 
     Returns
     -------
@@ -331,8 +387,26 @@ def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any
                       Bgg if Bgg.shape[1] > 1 else Bgg[:, 0], c_meas, c_perf, Kc=kc,
                       meas=(f"y_{measurement}",), perf=tuple(f"z_{p}" for p in performance),
                       gusts=gust_names, gust_filter=gfilt)
+    hmax = None
+    if hinge_max is not None:
+        hmax = float(hinge_max)
+        if not (np.isfinite(hmax) and hmax > 0):
+            raise ValueError(f"hinge_max [N m]: must be finite and > 0, got {hinge_max!r}")
+        if hinge is None:
+            raise ValueError("hinge: hinge_max needs the reduced hinge-moment rows "
+                             "(casgla.hinge.LinearOutputs.project(rom.V))")
+        if not hasattr(method, "peak_outputs"):
+            raise ValueError(f"hinge_max: applies to a limit strategy (ConstrainedLMI, "
+                             f"WeightedLimits), not {type(method).__name__}")
+        import dataclasses
+
+        c, d = hinge_plant_row(plant, hinge, js)
+        extra = {nm: (cc, dd, b) for nm, cc, dd, b in (method.peak_outputs or ())}
+        extra["hinge_moment"] = (c, d, hmax)
+        method = dataclasses.replace(method, peak_outputs=extra)
     ctrl = synthesise(plant, method)
     limits = (getattr(method, "delta_max", None), getattr(method, "rate_max", None))
     return GLADesign(controller=ctrl, plant=plant, gamma=float(ctrl.gamma_verified), Kc=kc,
                      method=ctrl.method, surface=js, measurement=measurement,
-                     performance=performance, gust_shape=g, limits=limits, gust_model=grec)
+                     performance=performance, gust_shape=g, limits=limits, gust_model=grec,
+                     hinge_max=hmax)

@@ -58,12 +58,15 @@ def _row(names, C, name, what):
     return np.asarray(C, dtype=float)[names.index(name)]
 
 
-def rom_closed_loop(design: GLADesign, rom, *, closed: bool = True) -> ct.StateSpace:
+def rom_closed_loop(design: GLADesign, rom, *, closed: bool = True, hinge=None
+                    ) -> ct.StateSpace:
     """The reduced model with actuator and controller as one named state space.
 
     States ``[eta, delta, delta_dot, x_K]``; inputs ``w_g_<i>`` (one per strip) [m/s];
     outputs the reduced model's outputs, then ``delta`` [rad], ``delta_dot`` [rad/s],
-    ``delta_ddot`` [rad/s^2]. ``closed=False``: the controller is disconnected (δ = 0).
+    ``delta_ddot`` [rad/s^2] and, with ``hinge`` (:class:`casgla.hinge.LinearOutputs` on the
+    reduced states), ``hinge_moment`` [N m] of the driven surface.
+    ``closed=False``: the controller is disconnected (δ = 0).
     """
     A = np.asarray(rom.A, dtype=float)
     m = A.shape[0]
@@ -98,14 +101,26 @@ def rom_closed_loop(design: GLADesign, rom, *, closed: bool = True) -> ct.StateS
     Ccl[ny + 2, m + 2:] = Ck[0]
     states = ([f"eta_{i}" for i in range(m)] + ["delta", "delta_dot"]
               + [f"xk_{i}" for i in range(k)])
-    return ct.ss(Acl, Bcl, Ccl, np.zeros((ny + 3, Bg.shape[1])),
-                 inputs=[f"w_g_{i}" for i in range(Bg.shape[1])],
-                 outputs=list(rom.output_names) + ["delta", "delta_dot", "delta_ddot"],
-                 states=states, name="rom_closed_loop")
+    Dcl = np.zeros((ny + 3, Bg.shape[1]))
+    names = list(rom.output_names) + ["delta", "delta_dot", "delta_ddot"]
+    if hinge is not None:
+        if hinge.C.shape[1] != m:
+            raise ValueError(f"hinge: rows over {hinge.C.shape[1]} states, the reduced model "
+                             f"has {m} (project them: LinearOutputs.project(rom.V))")
+        # H = c eta + dc δ + dc1 δ̇ + dc2 δ̈ + dg w, with δ̈ the controller output row
+        row = np.zeros(n)
+        row[:m] = hinge.C[s]
+        row[m], row[m + 1] = hinge.Dc[s, s], hinge.Dc1[s, s]
+        row += hinge.Dc2[s, s] * Ccl[ny + 2]
+        Ccl = np.vstack([Ccl, row])
+        Dcl = np.vstack([Dcl, hinge.Dg[s]])
+        names.append("hinge_moment")
+    return ct.ss(Acl, Bcl, Ccl, Dcl, inputs=[f"w_g_{i}" for i in range(Bg.shape[1])],
+                 outputs=names, states=states, name="rom_closed_loop")
 
 
 def simulate_rom(design: GLADesign, rom, t: np.ndarray, *, gust: GustField | None,
-                 closed: bool = True) -> GLAResponse:
+                 closed: bool = True, hinge=None) -> GLAResponse:
     """Gust response of the reduced model with (or without) the controller.
 
     Parameters
@@ -118,9 +133,11 @@ def simulate_rom(design: GLADesign, rom, t: np.ndarray, *, gust: GustField | Non
         Gust per strip (``x`` one per strip).
     closed : bool
         Connect the controller (False: open loop).
+    hinge : casgla.hinge.LinearOutputs, optional
+        Hinge-moment rows on the reduced states: adds ``outputs["hinge_moment"]`` [N m].
     """
     t = uniform_grid(t)
-    sys = rom_closed_loop(design, rom, closed=closed)
+    sys = rom_closed_loop(design, rom, closed=closed, hinge=hinge)
     w = _gust(gust, t, sys.ninputs)
     t0 = time.perf_counter()
     _, y, _ = lsim((np.asarray(sys.A), np.asarray(sys.B), np.asarray(sys.C),
@@ -130,6 +147,8 @@ def simulate_rom(design: GLADesign, rom, t: np.ndarray, *, gust: GustField | Non
     names = list(sys.output_labels)
     extra = {nm: y[:, names.index(nm)] for nm in rom.output_names
              if nm not in ("tip_z", "root_moment")}
+    if hinge is not None:
+        extra["hinge_moment"] = y[:, names.index("hinge_moment")]
     return GLAResponse(t, y[:, names.index("tip_z")], y[:, names.index("root_moment")],
                        y[:, names.index("delta")], y[:, names.index("delta_dot")],
                        y[:, names.index("delta_ddot")], w[:, 0], "rom", closed, wall,
@@ -164,7 +183,7 @@ def _descriptor(design: GLADesign, lin, closed: bool):
 
 
 def simulate_linear(design: GLADesign, lin, t: np.ndarray, *, gust: GustField | None,
-                    closed: bool = True, substeps: int = 1) -> GLAResponse:
+                    closed: bool = True, substeps: int = 1, hinge=None) -> GLAResponse:
     """Gust response of the full-order linear (descriptor) model with the controller.
 
     Parameters
@@ -178,6 +197,9 @@ def simulate_linear(design: GLADesign, lin, t: np.ndarray, *, gust: GustField | 
         Connect the controller (False: open loop).
     substeps : int
         BDF2 steps per output interval (>= 1); the step is ``h = dt / substeps``.
+    hinge : casgla.hinge.LinearOutputs, optional
+        Hinge-moment rows on the states of ``lin``: adds ``outputs["hinge_moment"]``
+        [N m].
     """
     t = uniform_grid(t)
     if not isinstance(substeps, int) or substeps < 1:
@@ -205,6 +227,13 @@ def simulate_linear(design: GLADesign, lin, t: np.ndarray, *, gust: GustField | 
     names = list(lin.output_names)
     Y = dx @ np.asarray(lin.C).T
     extra = {nm: Y[:, i] for i, nm in enumerate(names) if nm not in ("tip_z", "root_moment")}
+    if hinge is not None:
+        s = design.surface
+        if hinge.C.shape[1] != n:
+            raise ValueError(f"hinge: rows over {hinge.C.shape[1]} states, the model has {n}")
+        extra["hinge_moment"] = (dx @ hinge.C[s] + hinge.Dc[s, s] * X[:, n]
+                                 + hinge.Dc1[s, s] * X[:, n + 1] + hinge.Dc2[s, s] * u
+                                 + w[::substeps] @ hinge.Dg[s])
     return GLAResponse(t, Y[:, names.index("tip_z")], Y[:, names.index("root_moment")],
                        X[:, n], X[:, n + 1], u, w[::substeps, 0], "linear", closed, wall,
                        {"method": "BDF2", "step": h, "n_states": n_a}, outputs=extra)

@@ -194,6 +194,9 @@ class NonlinearLoop:
                           extra_ode=ca.vertcat(d_rate, d_acc, xk_dot), name="gla_loop")
         self._idas = IDAS(dae, rtol=rtol, atol=atol, max_step=max_step, name="gla_loop")
         self._aux = ca.Function("aux", [t, X, p], [y, d_rate, d_acc * phi_d, wg[0], u_cmd])
+        # the wing's inputs and gust per sample, for the hinge moments (casgla.hinge)
+        self._inputs = ca.Function("inputs", [t, X, p], [u_f, wg])
+        self._hinge_fn = None
         self.rtol, self.atol, self.max_step = rtol, atol, max_step
 
     # ----------------------------------------------------------------------------------
@@ -296,10 +299,29 @@ class NonlinearLoop:
                   for nm, o in self.outputs.items()}
         extra: Mapping[str, np.ndarray] = {nm: v for nm, v in series.items()
                                            if nm not in ("tip_z", "root_moment")}
+        extra = dict(extra)
+        extra["hinge_moment"] = self._hinge(t, res.x, p)
         stats = dict(res.stats)
         return GLAResponse(t, series["tip_z"], series["root_moment"], res.x[:, nx], rate_f,
                            acc_f, wg_first, "nonlinear", design is not None, wall, stats,
                            outputs=extra, rate_state=res.x[:, nx + 1])
+
+
+    def _hinge(self, t: np.ndarray, Xs: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """Hinge-moment increment of the driven surface from the equilibrium [N m] along the
+        loop's trajectory (consistent accelerations, :func:`casgla.hinge.hinge_moment_series`)."""
+        from casgla.hinge import hinge_moment_function, hinge_moment_series
+
+        if self._hinge_fn is None:
+            self._hinge_fn = hinge_moment_function(self.system)
+        nx = self.system.assembled.layout.n_x
+        uu, ww = self._inputs.map(t.size)(t, Xs.T, np.repeat(p[:, None], t.size, axis=1))
+        U, W = np.asarray(uu).T, np.asarray(ww).T
+        eq = self.eq
+        H = hinge_moment_series(self.system, eq.par, Xs[:, :nx], U, W, self._hinge_fn)
+        H0 = hinge_moment_series(self.system, eq.par, eq.x[None, :], eq.u[None, :],
+                                 np.zeros((1, W.shape[1])), self._hinge_fn)
+        return H[:, self.surface] - H0[0, self.surface]
 
 
 def simulate_nonlinear(system: AeroelasticSystem, eq: Equilibrium, t: np.ndarray,

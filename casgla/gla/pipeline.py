@@ -102,6 +102,10 @@ class GLACase:
         gust.
     limit_fraction : float
         See ``delta_max``; in (0, 1].
+    hinge_max : float or None
+        Hinge-moment limit of the constrained design [N m] (increment of the GLA surface's
+        hinge moment from the equilibrium, energy-to-peak like the flap limits); None: not
+        limited.
     rtol, atol : float
         IDAS tolerances of the nonlinear simulations.
     dt : float
@@ -138,6 +142,7 @@ class GLACase:
     delta_max: float | None = None
     rate_max: float | None = None
     limit_fraction: float = 0.6
+    hinge_max: float | None = None
     rtol: float = 1e-5
     atol: float = 1e-6
     dt: float = 0.01
@@ -176,13 +181,14 @@ class GLACase:
             if v is not None and not (isinstance(v, int | np.integer) and v >= 0):
                 raise ValueError(f"{nm}: number of modes must be an integer >= 0, got {v!r}")
         for nm, v, unit in (("delta_max", self.delta_max, "rad"),
-                            ("rate_max", self.rate_max, "rad/s")):
+                            ("rate_max", self.rate_max, "rad/s"),
+                            ("hinge_max", self.hinge_max, "N m")):
             if v is not None and not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{nm} [{unit}]: must be finite and > 0, got {v!r}")
-        if (self.delta_max is not None or self.rate_max is not None) \
-                and "constrained" not in self.methods:
-            raise ValueError("delta_max, rate_max: flap limits apply to the constrained design "
-                             "only; add 'constrained' to the methods")
+        if (self.delta_max is not None or self.rate_max is not None
+                or self.hinge_max is not None) and "constrained" not in self.methods:
+            raise ValueError("delta_max, rate_max, hinge_max: actuator limits apply to the "
+                             "constrained design only; add 'constrained' to the methods")
 
 
 @dataclass(frozen=True)
@@ -424,6 +430,8 @@ class GLASetup:
     times : dict
     loops : dict
         Nonlinear loops built so far (by gust and controller order), reused.
+    hinge, hinge_rom : casgla.hinge.LinearOutputs or None
+        Hinge-moment rows on the states of ``lin_rom`` and on the ROM's states.
     """
 
     case: GLACase
@@ -439,6 +447,8 @@ class GLASetup:
     warnings: list
     times: dict
     loops: dict = field(default_factory=dict)
+    hinge: Any = None
+    hinge_rom: Any = None
 
 
 def prepare(case: GLACase, *, log: Callable[[str], None] = print) -> GLASetup:
@@ -503,8 +513,13 @@ def prepare(case: GLACase, *, log: Callable[[str], None] = print) -> GLASetup:
                 "modes": [{"kind": mi.kind, "eigenvalue": [mi.eigenvalue.real,
                                                            mi.eigenvalue.imag]}
                           for mi in rom.modes], **rom_err, **rinfo, **stab}
+    from casgla.hinge import linear_hinge_moments
+
+    hinge = linear_hinge_moments(system, eq, lin)
+    if rinfo.get("dropped_states"):
+        hinge = hinge.without_states(np.asarray(rinfo["dropped_states"], dtype=int))
     return GLASetup(case, system, eq, lin, rom, lin_r, cond, rom_info, gusts, dkw, warns,
-                    times)
+                    times, hinge=hinge, hinge_rom=hinge.project(rom.V))
 
 
 def make_designs(setup: GLASetup, methods: Sequence[str], *, Kc: float | None = None,
@@ -535,12 +550,15 @@ def make_designs(setup: GLASetup, methods: Sequence[str], *, Kc: float | None = 
                           limits[1] or case.limit_fraction * float(np.max(np.abs(r.delta_dot))))
             strat = ConstrainedLMI(delta_max=limits[0], rate_max=limits[1],
                                    gust_energy=setup.condition["gust_energy"])
-        designs[meth] = design(rom, method=strat, **dkw)
+        hkw = ({"hinge": setup.hinge_rom, "hinge_max": case.hinge_max}
+               if meth == "constrained" and case.hinge_max is not None else {})
+        designs[meth] = design(rom, method=strat, **dkw, **hkw)
         setup.times[f"design_{meth}"] = time.perf_counter() - t2
         log(f"  design {meth}: gamma verified {designs[meth].gamma:.5g}, order "
             f"{designs[meth].controller.order} ({setup.times[f'design_{meth}']:.1f} s)")
     if "constrained" in methods:
         setup.condition["delta_max"], setup.condition["rate_max"] = limits
+        setup.condition["hinge_max"] = case.hinge_max
     return designs
 
 
@@ -564,10 +582,11 @@ def evaluate(setup: GLASetup, designs: Mapping[str, GLADesign], *, nonlinear: bo
         runs: list[tuple[str, Callable[[GLADesign | None], GLAResponse]]] = []
         if "rom" in models:
             runs.append(("rom", lambda d, fld=fld, tt=tt: simulate_rom(
-                d or any_d, rom, tt, gust=fld, closed=d is not None)))
+                d or any_d, rom, tt, gust=fld, closed=d is not None, hinge=setup.hinge_rom)))
         if "linear" in models:
             runs.append(("linear", lambda d, fld=fld, tt=tt: simulate_linear(
-                d or any_d, lin_r, tt, gust=fld, closed=d is not None, substeps=2)))
+                d or any_d, lin_r, tt, gust=fld, closed=d is not None, substeps=2,
+                hinge=setup.hinge)))
         if nonlinear and "nonlinear" in models:
             kind = "one_minus_cosine" if gname == "one_minus_cosine" else "record"
             key = (gname, order, any_d.measurement, any_d.surface)
@@ -606,6 +625,14 @@ def evaluate(setup: GLASetup, designs: Mapping[str, GLADesign], *, nonlinear: bo
             if peak > d.limits[0] * (1 + 1e-3):
                 warns.append(f"{g} {m} {k}: the flap exceeds its limit "
                              f"({np.rad2deg(peak):.3f} > {np.rad2deg(d.limits[0]):.3f} deg)")
+        if d is not None and getattr(d, "hinge_max", None) is not None \
+                and "hinge_moment" in r.outputs:
+            hp = float(np.abs(r.outputs["hinge_moment"]).max())
+            if hp > d.hinge_max * (1 + 1e-3):
+                # the saturating actuator limits δ and δ̇ only; the hinge bound holds for
+                # gusts of the design energy (docs/control.md)
+                warns.append(f"{g} {m} {k}: the hinge moment exceeds its limit "
+                             f"({hp:.4g} > {d.hinge_max:.4g} N m)")
     for (g, m, k), mt in mets.items():
         if mt.tip_peak_reduction < 0 and g == "one_minus_cosine":
             warns.append(f"{g} {m} {k}: the controller increases the peak tip deflection "
@@ -658,7 +685,12 @@ def summary(run: GLARun) -> dict[str, Any]:
         des[k] = {"method": d.method, "gamma_reported": c.gamma_reported,
                   "gamma_verified": c.gamma_verified, "gamma_optimal": c.gamma_optimal,
                   "order": c.order, "solve_time": c.solve_time, "Kc": d.Kc,
-                  "delta_max": d.limits[0], "rate_max": d.limits[1]}
+                  "delta_max": d.limits[0], "rate_max": d.limits[1],
+                  "hinge_max": getattr(d, "hinge_max", None),
+                  "limit_reports": [{"output": r.state, "limit": r.limit,
+                                     "worst_peak": r.worst_peak, "slack": r.slack,
+                                     "active": r.active}
+                                    for r in (c.diagnostics or {}).get("limits", [])]}
     mets = {f"{g}/{m}/{k}": v for (g, m, k), v in run.metrics.items()}
     walls = {f"{g}/{m}/{k}": r.wall_time for (g, m, k), r in run.responses.items()}
     rigid = {}
@@ -676,9 +708,9 @@ def table(run: GLARun, models: Sequence[str] = ("nonlinear",)) -> str:
     altitude [m], pitch [deg] and load factor [-] deviations)."""
     flight = run.family == "flight"
     head = (f"{'gust':<17} {'model':<9} {'method':<12} {'gamma':>8} {'tip peak':>9} "
-            f"{'tip RMS':>8} {'root M':>8} {'max|d|':>8} {'max|dd|':>8}")
+            f"{'tip RMS':>8} {'root M':>8} {'max|d|':>8} {'max|dd|':>8} {'max|H|':>9}")
     unit = (f"{'':<17} {'':<9} {'':<12} {'[-]':>8} {'red. %':>9} {'red. %':>8} "
-            f"{'red. %':>8} {'[deg]':>8} {'[deg/s]':>8}")
+            f"{'red. %':>8} {'[deg]':>8} {'[deg/s]':>8} {'[N m]':>9}")
     if flight:
         head += f" {'dh':>8} {'dtheta':>8} {'dn_z':>8}"
         unit += f" {'[m]':>8} {'[deg]':>8} {'[-]':>8}"
@@ -688,7 +720,8 @@ def table(run: GLARun, models: Sequence[str] = ("nonlinear",)) -> str:
             continue
         row = (f"{g:<17} {m:<9} {k:<12} {v.gamma:8.4f} {100 * v.tip_peak_reduction:9.2f} "
                f"{100 * v.tip_rms_reduction:8.2f} {100 * v.root_moment_peak_reduction:8.2f} "
-               f"{np.rad2deg(v.delta_max):8.3f} {np.rad2deg(v.delta_dot_max):8.3f}")
+               f"{np.rad2deg(v.delta_max):8.3f} {np.rad2deg(v.delta_dot_max):8.3f} "
+               f"{v.hinge_moment_max:9.4g}")
         if flight:
             o = run.responses[g, m, k].outputs
             row += (f" {np.abs(o['altitude']).max():8.3f} "

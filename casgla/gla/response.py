@@ -135,6 +135,11 @@ class GLAMetrics:
         The flap angle of largest magnitude, with its sign [rad].
     gamma : float
         Verified H∞ norm of the design [-].
+    hinge_moment_max : float
+        max |hinge-moment increment| of the driven surface [N m] (closed loop); nan if the
+        response has no ``outputs["hinge_moment"]``.
+    hinge_moment_open : float
+        The same in open loop [N m] (nan if absent).
     """
 
     tip_peak_open: float
@@ -150,6 +155,8 @@ class GLAMetrics:
     delta_dot_max: float
     delta_extreme: float
     gamma: float
+    hinge_moment_max: float = float("nan")
+    hinge_moment_open: float = float("nan")
 
 
 def _rms(a: np.ndarray, t: np.ndarray) -> float:
@@ -174,8 +181,14 @@ def metrics(open_loop: GLAResponse, closed_loop: GLAResponse, *, gamma: float) -
     rmo = float(np.max(np.abs(open_loop.root_moment)))
     rmc = float(np.max(np.abs(closed_loop.root_moment)))
     k = int(np.argmax(np.abs(closed_loop.delta)))
+
+    def hpeak(r: GLAResponse) -> float:
+        h = r.outputs.get("hinge_moment")
+        return float("nan") if h is None else float(np.max(np.abs(h)))
+
     return GLAMetrics(tpo, tpc, red(tpo, tpc, "tip peak"), tro, trc, red(tro, trc, "tip RMS"),
                       rmo, rmc, red(rmo, rmc, "root moment peak"),
                       float(np.max(np.abs(closed_loop.delta))),
                       float(np.max(np.abs(closed_loop.delta_dot))),
-                      float(closed_loop.delta[k]), float(gamma))
+                      float(closed_loop.delta[k]), float(gamma), hpeak(closed_loop),
+                      hpeak(open_loop))
