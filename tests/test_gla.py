@@ -140,10 +140,13 @@ def test_nonlinear_closed_loop_without_gust_stays_at_trim(wing, loop):
 def test_small_gust_nonlinear_matches_full_linear(wing, loop):
     _, _, _, lin, _, d = wing
     t, f, nl = loop
+    from casgla.hinge import linear_hinge_moments
+
+    hinge = linear_hinge_moments(nl.system, nl.eq, lin)
     r_nl = nl.run(t, d, gust=f)
-    r_lin = simulate_linear(d, lin, t, gust=f, substeps=5)
+    r_lin = simulate_linear(d, lin, t, gust=f, substeps=5, hinge=hinge)
     o_nl = nl.run(t, None, gust=f)
-    o_lin = simulate_linear(d, lin, t, gust=f, closed=False, substeps=5)
+    o_lin = simulate_linear(d, lin, t, gust=f, closed=False, substeps=5, hinge=hinge)
     # a 0.05 m/s gust (0.25 % of U) moves the tip by a few cm: nonlinear terms are
     # ~1e-3 of the response; IDAS (rtol 1e-6) and BDF2 (h = 2 ms) add ~3e-3 (measured
     # 2e-3..4e-3 at 0.01 m/s, where nonlinearity is negligible). 2 % bounds both with margin
@@ -152,7 +155,14 @@ def test_small_gust_nonlinear_matches_full_linear(wing, loop):
         assert np.max(np.abs(a.tip_z - b.tip_z)) < 0.02 * s
     s = np.max(np.abs(r_lin.delta))
     assert np.max(np.abs(r_nl.delta - r_lin.delta)) < 0.02 * s
+    # the hinge moment (strip sum with consistent accelerations) against its exact
+    # linearisation along the same loops: the same 2 % budget
+    for a, b in ((r_nl, r_lin), (o_nl, o_lin)):
+        h_nl, h_lin = a.outputs["hinge_moment"], b.outputs["hinge_moment"]
+        s = np.max(np.abs(h_lin))
+        assert s > 0 and np.max(np.abs(h_nl - h_lin)) < 0.02 * s
     m = metrics(o_nl, r_nl, gamma=d.gamma)
+    assert m.hinge_moment_max == pytest.approx(np.max(np.abs(r_nl.outputs["hinge_moment"])))
     assert m.tip_peak_reduction > 0.1  # the controller does alleviate
 
 

@@ -59,7 +59,7 @@ from casgla.io import write_json
 
 OUT = Path(__file__).resolve().parent / "results"
 FRACTIONS = (0.25, 0.4, 0.55, 0.7, 0.85, 1.0)
-HINGE_FRACTIONS = (0.3, 0.5, 0.7, 1.0)
+HINGE_FRACTIONS = (0.25, 0.5, 0.75)
 #: Grid points (f, g) confirmed on the full nonlinear model.
 NONLINEAR_POINTS = ((0.4, 0.4), (0.7, 0.55), (0.25, 1.0))
 #: Anti-windup weight (observer_antiwindup): chosen on the (0.4, 0.4) point among
@@ -411,7 +411,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.grid < 2:
         ap.error(f"--grid: at least 2 points per axis, got {a.grid}")
-    parts = ("grid", "hinge", "nonlinear") if a.part == "all" else (a.part,)
+    parts = ("grid", "nonlinear", "hinge") if a.part == "all" else (a.part,)
     for p in parts:
         f = a.out / f"{p}.json"
         if f.exists() and not a.force:

@@ -1,0 +1,123 @@
+"""Figures of the constrained-actuator study from ``results/*.json`` (computes nothing).
+
+* ``fronts.png``: 1-cos tip-peak and tip-RMS reduction against δ_max (one panel per δ̇_max
+  fraction) for the three approaches;
+* ``gamma_cost.png``: γ of the energy-to-peak design over the δ_max × δ̇_max grid;
+* ``hinge.png``: γ and tip-peak reduction against the hinge-moment limit.
+
+Usage: ``python studies/constrained_actuator/plot.py [--results DIR]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+APPROACHES = (("lmi_e2p", "(a) LMI, energy-to-peak bounds", "C0", "o"),
+              ("weighted", "(b) weighted H∞ (1-cos tuned)", "C1", "s"),
+              ("saturated", "(c) unconstrained, saturated", "C2", "^"),
+              ("saturated_aw", "(c) saturated + anti-windup", "C3", "v"))
+
+
+def _value(pt, name, key):
+    r = pt.get(name, {})
+    return r.get(key, np.nan) if isinstance(r, dict) else np.nan
+
+
+def plot_fronts(grid: dict, path: Path) -> Path:
+    fr = grid["fractions"]
+    pts = grid["points"]
+    fig, axes = plt.subplots(2, len(fr), figsize=(3.0 * len(fr), 5.6), sharex=True,
+                             sharey="row")
+    for j, g in enumerate(fr):
+        row = sorted((p for p in pts if np.isclose(p["g"], g)), key=lambda p: p["f"])
+        f = [p["f"] for p in row]
+        for name, label, col, mk in APPROACHES:
+            for i, key in enumerate(("tip_peak_reduction", "tip_rms_reduction")):
+                v = [100 * _value(p, name, key) for p in row]
+                axes[i, j].plot(f, v, marker=mk, color=col, label=label if j == 0 else None,
+                                ms=4)
+        axes[0, j].set_title(f"δ̇_max = {g:g} × peak")
+        axes[1, j].set_xlabel("δ_max / unconstrained peak")
+    ref = grid["reference"]
+    for i, key in enumerate(("tip_peak_reduction", "tip_rms_reduction")):
+        for ax in axes[i]:
+            ax.axhline(100 * ref[key], color="k", lw=0.7, ls="--")
+            ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel("tip peak reduction [%]")
+    axes[1, 0].set_ylabel("tip RMS reduction [%]")
+    fig.legend(loc="lower center", ncol=4, fontsize=8)
+    fig.suptitle("Patil wing ROM, 1-cos gust: limits applied as saturation "
+                 "(dashed: unconstrained, unlimited)", fontsize=9)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.96))
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_gamma(grid: dict, path: Path) -> Path:
+    fr = np.asarray(grid["fractions"])
+    G = np.full((fr.size, fr.size), np.nan)
+    for p in grid["points"]:
+        i, j = int(np.argmin(abs(fr - p["f"]))), int(np.argmin(abs(fr - p["g"])))
+        G[i, j] = _value(p, "lmi_e2p", "gamma")
+    fig, ax = plt.subplots(figsize=(4.8, 4))
+    im = ax.imshow(G.T / grid["reference"]["gamma"], origin="lower", cmap="viridis",
+                   extent=(fr[0], fr[-1], fr[0], fr[-1]), aspect="auto")
+    fig.colorbar(im, ax=ax, label="γ / γ unconstrained")
+    ax.set_xlabel("δ_max / unconstrained 1-cos peak")
+    ax.set_ylabel("δ̇_max / unconstrained 1-cos peak")
+    ax.set_title("cost of the limits in γ, (a)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_hinge(hinge: dict, path: Path) -> Path:
+    pts = [p for p in hinge["points"] if "gamma" in p]
+    h = [p["fraction"] for p in pts]
+    fig, ax = plt.subplots(1, 2, figsize=(8, 3.2))
+    ax[0].plot(h, [p["gamma"] for p in pts], "o-")
+    ax[0].set_ylabel("γ")
+    ax[1].plot(h, [100 * p["tip_peak_reduction"] for p in pts], "o-")
+    ax[1].set_ylabel("tip peak reduction [%]")
+    for a in ax:
+        a.set_xlabel("hinge limit / unconstrained worst-case hinge peak")
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--results", type=Path, default=HERE / "results")
+    a = ap.parse_args(argv)
+    done = []
+    if (a.results / "grid.json").exists():
+        grid = json.loads((a.results / "grid.json").read_text())
+        done += [plot_fronts(grid, a.results / "fronts.png"),
+                 plot_gamma(grid, a.results / "gamma_cost.png")]
+    if (a.results / "hinge.json").exists():
+        done.append(plot_hinge(json.loads((a.results / "hinge.json").read_text()),
+                               a.results / "hinge.png"))
+    if not done:
+        print(f"no results in {a.results}", file=sys.stderr)
+        return 1
+    print("wrote " + ", ".join(str(p) for p in done))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
