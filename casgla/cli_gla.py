@@ -152,8 +152,7 @@ def _case(args: argparse.Namespace):
                              f"design; it does not apply to --method {args.method} (use "
                              f"--method constrained or all)")
         if not (np.isfinite(v) and v > 0):
-            raise ValueError(f"--{nm.replace('_', '-')}: must be finite and > 0 {unit}, got "
-                             f"{v}")
+            raise ValueError(f"--{nm.replace('_', '-')}: must be > 0 {unit}, got {v}")
     for nm in ("delta_max", "rate_max"):
         v = getattr(args, nm)
         # a flap limit of 90 deg or more is no limit of a trailing-edge flap: a unit slip

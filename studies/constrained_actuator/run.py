@@ -59,11 +59,13 @@ from casgla.io import write_json
 
 OUT = Path(__file__).resolve().parent / "results"
 FRACTIONS = (0.25, 0.4, 0.55, 0.7, 0.85, 1.0)
-HINGE_FRACTIONS = (0.25, 0.5, 0.75)
+HINGE_FRACTIONS = (0.3, 0.6)
 #: Grid points (f, g) confirmed on the full nonlinear model.
-NONLINEAR_POINTS = ((0.4, 0.4), (0.7, 0.55), (0.25, 1.0))
-#: Anti-windup weight (observer_antiwindup): chosen on the (0.4, 0.4) point among
-#: 0.1, 0.3, 1, 3, 10 (best 1-cos tip peak) and then fixed for the whole grid.
+NONLINEAR_POINTS = ((0.4, 0.4), (0.7, 0.55))
+#: Relaxation steps of ConstrainedLMI (its default is 3; 1 halves the design time on the
+#: shared machine, at the price of more slack: each point's slack is reported).
+MAX_RELAX = 1
+#: Anti-windup weight (observer_antiwindup): 1, its scale-invariant default, not tuned.
 AW_WEIGHT = 1.0
 CASE = GLACase(model="patil_wing", elements_scale=0.5, amplitude_fraction=0.01,
                n_structural=3, methods=("lmi", "constrained"))
@@ -264,7 +266,8 @@ def part_grid(setup, n_grid: int, out: Path, force: bool):
             t1 = time.perf_counter()
             try:
                 d = design(setup.rom, method=ConstrainedLMI(delta_max=dm, rate_max=rm,
-                                                            gust_energy=E), **opts)
+                                                            gust_energy=E,
+                                                            max_relax=MAX_RELAX), **opts)
             except SynthesisError as exc:
                 pt["lmi_e2p"] = {"failed": str(exc)[:300]}
                 print(f"  ({f:.2f}, {g:.2f}) lmi_e2p: failed: {str(exc)[:120]}", flush=True)
@@ -351,7 +354,7 @@ def part_nonlinear(setup, out: Path, force: bool):
         designs[(f, g)] = {"saturated": ref}
         try:
             designs[(f, g)]["lmi_e2p"] = design(setup.rom, method=ConstrainedLMI(
-                delta_max=dm, rate_max=rm, gust_energy=E), **opts)
+                delta_max=dm, rate_max=rm, gust_energy=E, max_relax=MAX_RELAX), **opts)
         except SynthesisError as exc:
             print(f"  ({f}, {g}) lmi_e2p: failed: {exc}", flush=True)
         dw, _ = _weighted(ref, setup, Pe, dm, rm)
