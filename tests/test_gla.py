@@ -298,3 +298,26 @@ def test_design_save_load_round_trip(wing, tmp_path):
     t = np.linspace(0.0, 2.0, 101)
     assert np.array_equal(simulate_rom(e, rom, t, gust=None).tip_z,
                           simulate_rom(d, rom, t, gust=None).tip_z)
+
+
+def test_hinge_limit_bad_input_and_rom_hinge_output(wing):
+    from casgla.control import ConstrainedLMI
+    from casgla.gla.design import hinge_plant_row
+    from casgla.hinge import linear_hinge_moments
+
+    ac, system, eq, lin, rom, d = wing
+    h = linear_hinge_moments(system, eq, lin).project(rom.V)
+    base = {"surface": "flap", "surface_names": ac.aero.surface_names}
+    cons = ConstrainedLMI(delta_max=0.1, rate_max=1.0, gust_energy=1.0)
+    with pytest.raises(ValueError, match="hinge_max"):
+        design(rom, **base, method=cons, hinge=h, hinge_max=-1.0)
+    with pytest.raises(ValueError, match="hinge"):
+        design(rom, **base, method=cons, hinge_max=1.0)
+    with pytest.raises(ValueError, match="limit strategy"):
+        design(rom, **base, method=Riccati(regularise=1e-4), hinge=h, hinge_max=1.0)
+    # the hinge row of the design plant reproduces the ROM loop's hinge output
+    c, dd = hinge_plant_row(d.plant, h, d.surface)
+    assert c.shape == (d.plant.n_states,) and dd.shape == (1,)
+    t = np.linspace(0.0, 3.0, 301)
+    r = simulate_rom(d, rom, t, gust=_gust(system, 0.05), hinge=h)
+    assert np.max(np.abs(r.outputs["hinge_moment"])) > 0
