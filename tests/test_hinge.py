@@ -10,16 +10,34 @@ from casgla.hinge import hinge_moment_function, linear_hinge_moments
 from casgla.system import build_system
 
 
-@pytest.fixture(scope="module")
-def wing():
-    ac = load_aircraft("patil_wing", elements_scale=0.5)
+def _build(model, scale):
+    ac = load_aircraft(model, elements_scale=scale)
     s = build_system(ac)
     fc = ac.flight
-    # a loaded equilibrium (gravity, 1 deg): the hinge moment and its derivatives are
-    # those of a deformed wing, not of the flat one
-    eq = s.equilibrium(speed=fc.speed, rho=fc.rho, aoa=fc.aoa, gravity=fc.gravity)
+    # loaded equilibria (clamped wing: gravity, 1 deg; free flight: level trim): the hinge
+    # moment and its derivatives are those of a deformed wing, not of the flat one
+    if s.family == "wing":
+        eq = s.equilibrium(speed=fc.speed, rho=fc.rho, aoa=fc.aoa, gravity=fc.gravity)
+    else:
+        eq = s.equilibrium(speed=fc.speed, rho=fc.rho)
     lin = s.linearise(eq)
     return s, eq, lin, linear_hinge_moments(s, eq, lin)
+
+
+@pytest.fixture(scope="module")
+def wing():
+    return _build("patil_wing", 0.5)
+
+
+@pytest.fixture(scope="module", params=["wing", "flight"])
+def family(request, wing):
+    if request.param == "wing":
+        return wing
+    from casgla.aircraft import list_models
+
+    if "uav" not in list_models():
+        pytest.skip("models/uav.toml not installed")
+    return _build("uav", 0.25)  # a coarse free-flying UAV: flap and elevator hinges
 
 
 def _full(s, eq):
@@ -29,13 +47,13 @@ def _full(s, eq):
 
     def H(x, u, w):
         z = asm.consistent_z(x, u, w, eq.par)
-        return float(np.asarray(f(x, z, u, w, eq.par)).ravel()[0])
+        return np.asarray(f(x, z, u, w, eq.par)).ravel()
 
     return H
 
 
-def test_linear_hinge_moment_matches_central_differences(wing):
-    s, eq, lin, lo = wing
+def test_linear_hinge_moment_matches_central_differences(family):
+    s, eq, lin, lo = family
     H = _full(s, eq)
     lay = s.assembled.layout
     w0 = np.zeros(lay.n_strips)
@@ -50,25 +68,41 @@ def test_linear_hinge_moment_matches_central_differences(wing):
         d = rng.standard_normal(lay.n_x)
         d /= np.linalg.norm(d)
         cases.append(("x", d, float(lo.C[0] @ d)))
-    for j, D in enumerate((lo.Dc, lo.Dc1, lo.Dc2)):
-        du = np.zeros(lay.n_u)
-        du[j * lay.n_surfaces] = 1.0
-        cases.append(("u", du, float(D[0, 0])))
-    for kind, d, lin_v in cases:
-        def at(sg, kind=kind, d=d):
+    for i in range(lay.n_surfaces):
+        for j, D in enumerate((lo.Dc, lo.Dc1, lo.Dc2)):
+            du = np.zeros(lay.n_u)
+            du[j * lay.n_surfaces + i] = 1.0
+            cases.append(("u", du, float(D[i, i]), i))
+    cases = [c if len(c) == 4 else c + (0,) for c in cases]
+    for kind, d, lin_v, i in cases:
+        def at(sg, kind=kind, d=d, i=i):
             if kind == "x":
-                return H(eq.x + sg * h * d, eq.u, w0)
-            return H(eq.x, eq.u + sg * h * d, w0)
+                return H(eq.x + sg * h * d, eq.u, w0)[i]
+            return H(eq.x, eq.u + sg * h * d, w0)[i]
 
         fd = (at(1) - at(-1)) / (2 * h)
         assert lin_v != 0.0
         assert abs(fd - lin_v) <= 1e-6 * abs(lin_v), (kind, fd, lin_v)
-    # the gust acts through the Kuessner states only (psi(0) = 0): no instantaneous
-    # feedthrough, and the full model agrees
-    assert np.all(lo.Dg == 0.0)
     dw = np.ones(lay.n_strips)
-    assert H(eq.x, eq.u, w0 + h * dw) == pytest.approx(H(eq.x, eq.u, w0 - h * dw), abs=0.0,
-                                                        rel=1e-12)
+    if s.family == "wing":
+        # the gust acts through the Kuessner states only (psi(0) = 0; the lift along the
+        # section normal): no instantaneous feedthrough, and the full model agrees
+        assert np.all(lo.Dg == 0.0)
+        np.testing.assert_allclose(H(eq.x, eq.u, w0 + h * dw), H(eq.x, eq.u, w0 - h * dw),
+                                   rtol=1e-12, atol=0.0)
+    else:
+        # lift along the local wind: a gust tilts it at once, the accelerations and with
+        # them the apparent-mass hinge moment respond instantly (a small feedthrough).
+        # Its central difference: rounding eps |H| / hg ~ 1e-12 against a value ~ 1e-5,
+        # truncation ~ hg^2 relative; hg = 1e-4 m/s keeps both below 1e-6
+        hg = 1e-4
+        fd = (H(eq.x, eq.u, w0 + hg * dw) - H(eq.x, eq.u, w0 - hg * dw)) / (2 * hg)
+        lin_g = lo.Dg @ dw
+        assert np.all(np.abs(fd - lin_g) <= 1e-6 * np.abs(lin_g) + 1e-9 * np.abs(
+            np.diag(lo.Dc)))
+        # and small: below 1e-3 of the hinge moment of a flap deflection of the gust's
+        # angle (1/U rad per m/s), the rule by which the design drops it
+        assert np.all(np.abs(lo.Dg).sum(axis=1) * eq.speed < 1e-3 * np.abs(np.diag(lo.Dc)))
 
 
 def test_hinge_moment_rows_project_and_evaluate(wing):

@@ -249,8 +249,8 @@ def gust_model(Bg: np.ndarray, gust_shape: np.ndarray, *, delays: np.ndarray | N
     return Bgg, F, record
 
 
-def hinge_plant_row(plant: GeneralisedPlant, hinge, surface: int, *, name: str | None = None
-                    ) -> tuple[np.ndarray, np.ndarray]:
+def hinge_plant_row(plant: GeneralisedPlant, hinge, surface: int, *, name: str | None = None,
+                    speed: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The hinge moment of ``surface`` as an output ``e = c x + d u`` of a GLA design plant.
 
     Parameters
@@ -263,6 +263,8 @@ def hinge_plant_row(plant: GeneralisedPlant, hinge, surface: int, *, name: str |
         Index of the driven surface.
     name : str, optional
         Row of ``hinge`` (default: the row of ``surface``).
+    speed : float, optional
+        Flight speed [m/s]: scale of a negligible direct gust feedthrough (below).
 
     Returns
     -------
@@ -283,9 +285,20 @@ def hinge_plant_row(plant: GeneralisedPlant, hinge, surface: int, *, name: str |
     if iq != list(range(m)):
         raise ValueError(f"hinge: {m} reduced states do not match the plant's states "
                          f"{plant.states[:m + 2]}...")
-    if np.any(hinge.Dg[i] != 0.0):
-        raise ValueError("hinge: the hinge moment has a direct gust feedthrough; its "
-                         "energy-to-peak bound is infinite")
+    # a direct gust feedthrough makes the energy-to-peak gain infinite. Lift along the local
+    # wind gives a small one (the gust tilts the lift at once: apparent-mass response of
+    # the accelerations). It is dropped from the design row when a gust on every strip
+    # moves the hinge at once by less than 1e-3 of what a flap deflection of the gust's
+    # angle (1/U rad per m/s) does
+    dg = float(np.abs(hinge.Dg[i]).sum())
+    if dg > 0.0:
+        ok = speed is not None and np.isfinite(speed) and speed > 0 \
+            and dg * speed <= 1e-3 * abs(hinge.Dc[i, surface])
+        if not ok:
+            raise ValueError(f"hinge: the hinge moment has a direct gust feedthrough "
+                             f"({dg:.3g} N m per m/s; flap {abs(hinge.Dc[i, surface]):.3g} "
+                             f"N m per rad, speed {speed} m/s); its energy-to-peak bound is "
+                             f"infinite")
     c = np.zeros(plant.n_states)
     c[:m] = hinge.C[i]
     c[plant.state_index("delta")] = hinge.Dc[i, surface]
@@ -400,7 +413,7 @@ def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any
                              f"WeightedLimits), not {type(method).__name__}")
         import dataclasses
 
-        c, d = hinge_plant_row(plant, hinge, js)
+        c, d = hinge_plant_row(plant, hinge, js, speed=speed)
         extra = {nm: (cc, dd, b) for nm, cc, dd, b in (method.peak_outputs or ())}
         extra["hinge_moment"] = (c, d, hmax)
         method = dataclasses.replace(method, peak_outputs=extra)
