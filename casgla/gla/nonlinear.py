@@ -263,9 +263,13 @@ class NonlinearLoop:
 
     def run(self, t: np.ndarray, design: GLADesign | None, *, gust: GustField | None = None,
             delta_max: float | None = None, rate_max: float | None = None,
-            k_stop: float | None = None) -> GLAResponse:
+            k_stop: float | None = None, hinge: bool = True) -> GLAResponse:
         """Simulate on the grid ``t`` [s] with ``design`` (None: open loop), the gust (of the
         loop's kind; None: no gust) and optional flap limits [rad, rad/s].
+
+        ``hinge``: add ``outputs["hinge_moment"]``, the driven surface's hinge-moment
+        increment [N m] (one consistent-acceleration solve per output sample:
+        :func:`casgla.hinge.hinge_moment_series`).
 
         Raises
         ------
@@ -300,7 +304,8 @@ class NonlinearLoop:
         extra: Mapping[str, np.ndarray] = {nm: v for nm, v in series.items()
                                            if nm not in ("tip_z", "root_moment")}
         extra = dict(extra)
-        extra["hinge_moment"] = self._hinge(t, res.x, p)
+        if hinge:
+            extra["hinge_moment"] = self._hinge(t, res.x, p)
         stats = dict(res.stats)
         return GLAResponse(t, series["tip_z"], series["root_moment"], res.x[:, nx], rate_f,
                            acc_f, wg_first, "nonlinear", design is not None, wall, stats,
