@@ -100,13 +100,38 @@ def plot_hinge(hinge: dict, path: Path) -> Path:
     return path
 
 
+def table(grid: dict) -> str:
+    """Markdown table of the grid: per (δ_max, δ̇_max) fraction, tip peak / RMS reduction [%]
+    of each approach, γ of (a) and its largest limit slack."""
+    head = ("| δ_max | δ̇_max | (a) γ | (a) slack δ/δ̇ % | (a) peak/RMS % | (b) peak/RMS % | "
+            "(c) peak/RMS % | (c)+AW peak/RMS % |")
+    lines = [head, "|" + "---|" * 8]
+
+    def pr(p, name):
+        r = p.get(name, {})
+        if "tip_peak_reduction" not in r:
+            return "—"
+        return f"{100 * r['tip_peak_reduction']:.1f} / {100 * r['tip_rms_reduction']:.1f}"
+
+    for p in sorted(grid["points"], key=lambda p: (p["f"], p["g"])):
+        a = p.get("lmi_e2p", {})
+        sl = "/".join(f"{100 * x['slack']:.0f}" for x in a.get("limits", []))
+        g = f"{a['gamma']:.3f}" if "gamma" in a else "failed"
+        lines.append(f"| {p['f']:.2f} | {p['g']:.2f} | {g} | {sl} | {pr(p, 'lmi_e2p')} | "
+                     f"{pr(p, 'weighted')} | {pr(p, 'saturated')} | {pr(p, 'saturated_aw')} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", type=Path, default=HERE / "results")
+    ap.add_argument("--table", action="store_true", help="print the grid as a markdown table")
     a = ap.parse_args(argv)
     done = []
     if (a.results / "grid.json").exists():
         grid = json.loads((a.results / "grid.json").read_text())
+        if a.table:
+            print(table(grid))
         done += [plot_fronts(grid, a.results / "fronts.png"),
                  plot_gamma(grid, a.results / "gamma_cost.png")]
     if (a.results / "hinge.json").exists():
