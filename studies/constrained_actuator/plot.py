@@ -44,8 +44,8 @@ def plot_fronts(grid: dict, path: Path) -> Path:
         for name, label, col, mk in APPROACHES:
             for i, key in enumerate(("tip_peak_reduction", "tip_rms_reduction")):
                 v = [100 * _value(p, name, key) for p in row]
-                axes[i, j].plot(f, v, marker=mk, color=col, label=label if j == 0 else None,
-                                ms=4)
+                axes[i, j].plot(f, v, marker=mk, color=col,
+                                label=label if i == j == 0 else None, ms=4)
         axes[0, j].set_title(f"δ̇_max = {g:g} × peak")
         axes[1, j].set_xlabel("δ_max / unconstrained peak")
     ref = grid["reference"]
