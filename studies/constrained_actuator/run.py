@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 import warnings
@@ -50,7 +51,7 @@ from casgla.control import (
     plant_from_matrices,
     simulate_saturated,
 )
-from casgla.control.constrained import _peak_rows, worst_case_peak
+from casgla.control.constrained import _peak_rows, worst_case_peak, worst_peaks
 from casgla.control.norms import controller_matrices
 from casgla.gla.design import design, hinge_plant_row
 from casgla.gla.nonlinear import NonlinearLoop
@@ -61,7 +62,7 @@ OUT = Path(__file__).resolve().parent / "results"
 FRACTIONS = (0.25, 0.4, 0.55, 0.7, 0.85, 1.0)
 HINGE_FRACTIONS = (0.3, 0.6)
 #: Grid points (f, g) confirmed on the full nonlinear model.
-NONLINEAR_POINTS = ((0.4, 0.4), (0.7, 0.55))
+NONLINEAR_POINTS = ((0.4, 0.4), (0.7, 0.55), (0.25, 1.0), (1.0, 0.25))
 #: Relaxation steps of ConstrainedLMI (its default is 3; 1 halves the design time on the
 #: shared machine, at the price of more slack: each point's slack is reported).
 MAX_RELAX = 1
@@ -201,7 +202,9 @@ def _worst_input_check(d, c, dd, energy):
     lam = np.linalg.eigvals(A)
     decay = float(np.min(-lam.real))
     T = min(60.0, 12.0 / decay)
-    dt = min(1e-3, 0.5 / float(np.max(np.abs(lam))))
+    # the worst input is smooth except near t = T; 0.1 ms resolves the loop's poles up to
+    # 5e3 rad/s (faster controller poles are resolved only in the Gramian value)
+    dt = max(1e-4, min(1e-3, 0.5 / float(np.max(np.abs(lam)))))
     tt = np.arange(0.0, T + 0.5 * dt, dt)
     # v(tau) = B^T exp(A^T tau) Ce^T by one lsim of the adjoint from its initial state
     _, v, _ = lsim((A.T, np.zeros((A.shape[0], 1)), B.T, np.zeros((B.shape[1], 1))),
@@ -237,7 +240,7 @@ def _design_record(d, setup, energy):
             "gamma_unweighted": diag.get("gamma_unweighted")}
 
 
-def part_grid(setup, n_grid: int, out: Path, force: bool):
+def part_grid(setup, n_grid: int, out: Path, force: bool, resume: bool = False):
     E = setup.condition["gust_energy"]
     opts = setup.design_options
     t0 = time.perf_counter()
@@ -257,10 +260,22 @@ def part_grid(setup, n_grid: int, out: Path, force: bool):
            "open": {"tip_peak": float(np.abs(open_s["z_tip_z"]).max()),
                     "hinge_peak": float(np.abs(open_s["z_hinge"]).max())},
            "fractions": list(fr), "aw_weight": AW_WEIGHT, "points": []}
+    done = set()
+    if resume and (out / "grid.json").exists():
+        old = json.loads((out / "grid.json").read_text())
+        # the reference peaks must be those of the interrupted run (the fractions are
+        # relative to them)
+        if not np.isclose(old["reference"]["delta_peak"], dp, rtol=1e-6):
+            raise RuntimeError("resume: the reference design differs from the stored one")
+        res["points"] = old["points"]
+        res["resumed"] = len(old["points"])
+        done = {(p["f"], p["g"]) for p in old["points"]}
     print(f"reference LMI: gamma {ref.gamma:.4f}, 1-cos peaks delta {np.rad2deg(dp):.3f} deg, "
           f"rate {np.rad2deg(rp):.3f} deg/s ({time.perf_counter() - t0:.1f} s)", flush=True)
     for f in fr:
         for g in fr:
+            if (f, g) in done:
+                continue
             dm, rm = f * dp, g * rp
             pt = {"f": f, "g": g, "delta_max": dm, "rate_max": rm}
             t1 = time.perf_counter()
@@ -281,7 +296,9 @@ def part_grid(setup, n_grid: int, out: Path, force: bool):
             if dw is not None:
                 s = _simulate(Pe, dw.controller.system, setup, delta_max=dm, rate_max=rm)
                 rec.update(_figures(s, open_s))
-                rec["worst"] = {k: v["gramian_peak"] for k, v in _limit_checks(dw, E).items()}
+                wp = worst_peaks(dw.plant, dw.controller.system, ["delta", "delta_dot"],
+                                 dw.plant.w, E)
+                rec["worst"] = {"delta": float(wp[0]), "delta_dot": float(wp[1])}
             rec["design_time_s"] = time.perf_counter() - t1
             pt["weighted"] = rec
             for name in ("lmi_e2p", "weighted"):
@@ -411,18 +428,20 @@ def main(argv=None) -> int:
     ap.add_argument("--grid", type=int, default=len(FRACTIONS), help="points per axis (>= 2)")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--force", action="store_true", help="overwrite existing results")
+    ap.add_argument("--resume", action="store_true",
+                    help="grid: keep the points of results/grid.json, compute the others")
     a = ap.parse_args(argv)
     if a.grid < 2:
         ap.error(f"--grid: at least 2 points per axis, got {a.grid}")
     parts = ("grid", "nonlinear", "hinge") if a.part == "all" else (a.part,)
     for p in parts:
         f = a.out / f"{p}.json"
-        if f.exists() and not a.force:
+        if f.exists() and not a.force and not (a.resume and p == "grid"):
             ap.error(f"{f} exists; --force to overwrite")
     setup = _setup()
     for p in parts:
         t0 = time.perf_counter()
-        {"grid": lambda: part_grid(setup, a.grid, a.out, a.force),
+        {"grid": lambda: part_grid(setup, a.grid, a.out, a.force, a.resume),
          "hinge": lambda: part_hinge(setup, a.out, a.force),
          "nonlinear": lambda: part_nonlinear(setup, a.out, a.force)}[p]()
         print(f"{p}: {time.perf_counter() - t0:.1f} s", flush=True)
