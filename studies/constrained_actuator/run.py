@@ -428,11 +428,23 @@ def main(argv=None) -> int:
     ap.add_argument("--grid", type=int, default=len(FRACTIONS), help="points per axis (>= 2)")
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--force", action="store_true", help="overwrite existing results")
+    ap.add_argument("--points", nargs="+", metavar="F,G",
+                    help="nonlinear: grid points (fractions of δ_p, δ̇_p) instead of "
+                         "NONLINEAR_POINTS")
     ap.add_argument("--resume", action="store_true",
                     help="grid: keep the points of results/grid.json, compute the others")
     a = ap.parse_args(argv)
     if a.grid < 2:
         ap.error(f"--grid: at least 2 points per axis, got {a.grid}")
+    global NONLINEAR_POINTS
+    if a.points:
+        try:
+            pts = tuple(tuple(float(v) for v in q.split(",")) for q in a.points)
+        except ValueError:
+            ap.error(f"--points: need F,G pairs of numbers, got {a.points}")
+        if not all(len(q) == 2 and 0 < q[0] and 0 < q[1] for q in pts):
+            ap.error(f"--points: need F,G pairs of fractions > 0, got {a.points}")
+        NONLINEAR_POINTS = pts
     parts = ("grid", "nonlinear", "hinge") if a.part == "all" else (a.part,)
     for p in parts:
         f = a.out / f"{p}.json"
