@@ -140,10 +140,13 @@ def test_nonlinear_closed_loop_without_gust_stays_at_trim(wing, loop):
 def test_small_gust_nonlinear_matches_full_linear(wing, loop):
     _, _, _, lin, _, d = wing
     t, f, nl = loop
+    from casgla.hinge import linear_hinge_moments
+
+    hinge = linear_hinge_moments(nl.system, nl.eq, lin)
     r_nl = nl.run(t, d, gust=f)
-    r_lin = simulate_linear(d, lin, t, gust=f, substeps=5)
+    r_lin = simulate_linear(d, lin, t, gust=f, substeps=5, hinge=hinge)
     o_nl = nl.run(t, None, gust=f)
-    o_lin = simulate_linear(d, lin, t, gust=f, closed=False, substeps=5)
+    o_lin = simulate_linear(d, lin, t, gust=f, closed=False, substeps=5, hinge=hinge)
     # a 0.05 m/s gust (0.25 % of U) moves the tip by a few cm: nonlinear terms are
     # ~1e-3 of the response; IDAS (rtol 1e-6) and BDF2 (h = 2 ms) add ~3e-3 (measured
     # 2e-3..4e-3 at 0.01 m/s, where nonlinearity is negligible). 2 % bounds both with margin
@@ -152,7 +155,14 @@ def test_small_gust_nonlinear_matches_full_linear(wing, loop):
         assert np.max(np.abs(a.tip_z - b.tip_z)) < 0.02 * s
     s = np.max(np.abs(r_lin.delta))
     assert np.max(np.abs(r_nl.delta - r_lin.delta)) < 0.02 * s
+    # the hinge moment (strip sum with consistent accelerations) against its exact
+    # linearisation along the same loops: the same 2 % budget
+    for a, b in ((r_nl, r_lin), (o_nl, o_lin)):
+        h_nl, h_lin = a.outputs["hinge_moment"], b.outputs["hinge_moment"]
+        s = np.max(np.abs(h_lin))
+        assert s > 0 and np.max(np.abs(h_nl - h_lin)) < 0.02 * s
     m = metrics(o_nl, r_nl, gamma=d.gamma)
+    assert m.hinge_moment_max == pytest.approx(np.max(np.abs(r_nl.outputs["hinge_moment"])))
     assert m.tip_peak_reduction > 0.1  # the controller does alleviate
 
 
@@ -288,3 +298,26 @@ def test_design_save_load_round_trip(wing, tmp_path):
     t = np.linspace(0.0, 2.0, 101)
     assert np.array_equal(simulate_rom(e, rom, t, gust=None).tip_z,
                           simulate_rom(d, rom, t, gust=None).tip_z)
+
+
+def test_hinge_limit_bad_input_and_rom_hinge_output(wing):
+    from casgla.control import ConstrainedLMI
+    from casgla.gla.design import hinge_plant_row
+    from casgla.hinge import linear_hinge_moments
+
+    ac, system, eq, lin, rom, d = wing
+    h = linear_hinge_moments(system, eq, lin).project(rom.V)
+    base = {"surface": "flap", "surface_names": ac.aero.surface_names}
+    cons = ConstrainedLMI(delta_max=0.1, rate_max=1.0, gust_energy=1.0)
+    with pytest.raises(ValueError, match="hinge_max"):
+        design(rom, **base, method=cons, hinge=h, hinge_max=-1.0)
+    with pytest.raises(ValueError, match="hinge"):
+        design(rom, **base, method=cons, hinge_max=1.0)
+    with pytest.raises(ValueError, match="limit strategy"):
+        design(rom, **base, method=Riccati(regularise=1e-4), hinge=h, hinge_max=1.0)
+    # the hinge row of the design plant reproduces the ROM loop's hinge output
+    c, dd = hinge_plant_row(d.plant, h, d.surface, speed=eq.speed)
+    assert c.shape == (d.plant.n_states,) and dd.shape == (1,)
+    t = np.linspace(0.0, 3.0, 301)
+    r = simulate_rom(d, rom, t, gust=_gust(system, 0.05), hinge=h)
+    assert np.max(np.abs(r.outputs["hinge_moment"])) > 0
