@@ -15,7 +15,8 @@ validated on the full nonlinear free-flying aircraft (IDAS), under the paper's 1
 * ``paper_rom``: the paper's ROM size (3 gust + 5 oscillatory modes, no rigid-body or lag
   modes) against the default selection (FRF errors and closed-loop figures).
 
-Usage: ``python studies/uav_gla/run.py [--quick] [--force] [--part P ...] [--model M]``
+Usage: ``python studies/uav_gla/run.py [--quick] [--force] [--part P ...] [--model M]
+[--all-kc]``
 (``--model vfa``: the same study on the very flexible flying wing, studies/vfa_gla).
 """
 
@@ -111,12 +112,13 @@ def weighted(model: str, quick: bool, out: Path) -> dict:
     return data
 
 
-def kc(model: str, quick: bool, out: Path) -> dict:
-    kcs = (0.03, 0.3, 3.0, 30.0) if quick else KCS
+def kc(model: str, quick: bool, out: Path, *, all_kc: bool = False) -> dict:
+    few = quick and not all_kc
+    kcs = (0.03, 0.3, 3.0, 30.0) if few else KCS
     res = {}
     for wgt in ("none", "von_karman"):
         tr = kc_tradeoff(_case(model, quick, gust_weight=wgt), kcs,
-                         nonlinear_kcs=(kcs[0], kcs[-1]) if quick else KCS_NONLINEAR)
+                         nonlinear_kcs=(kcs[0], kcs[-1]) if few else KCS_NONLINEAR)
         res[wgt] = tr.as_dict()
     return {"kcs": list(kcs), "tradeoffs": res}
 
@@ -147,6 +149,8 @@ def main(argv: list[str] | None = None, *, default_model: str = "uav",
     ap.add_argument("--force", action="store_true", help="overwrite results/")
     ap.add_argument("--part", action="append", choices=PARTS, help="run only this part")
     ap.add_argument("--model", default=default_model)
+    ap.add_argument("--all-kc", action="store_true",
+                    help="part kc: all 7 K_c values and 3 nonlinear ones also with --quick")
     args = ap.parse_args(argv)
     out = results or Path(__file__).resolve().parent / "results"
     parts = args.part or list(PARTS)
@@ -156,7 +160,8 @@ def main(argv: list[str] | None = None, *, default_model: str = "uav",
     for p, fp in zip(parts, files, strict=True):
         t0 = time.perf_counter()
         print(f"{p}:")
-        data = globals()[p](args.model, args.quick, out)
+        kw = {"all_kc": args.all_kc} if p == "kc" else {}
+        data = globals()[p](args.model, args.quick, out, **kw)
         data = {"part": p, "model": args.model, "quick": args.quick, "result": data,
                 "wall_time": time.perf_counter() - t0}
         write_json(fp, data, force=args.force)
