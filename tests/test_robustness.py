@@ -181,7 +181,7 @@ def test_stability_flags(swept):
     bad = _StaticGain(d.surface, "tip_z", float(-k), gust_shape=d.gust_shape, gust_model={})
     chk = closed_loop_stability(bad, lin)
     assert not chk.stable and chk.max_real > 0 and chk.n_unstable >= 1
-    setup = SimpleNamespace(lin_r=lin, surface_index=d.surface, gust_delays=np.zeros(
+    setup = SimpleNamespace(lin_rom=lin, surface_index=d.surface, gust_delays=np.zeros(
         lin.Bg.shape[1]), eq=eq, system=system, condition={"mass": None})
     p = evaluate_point(bad, setup, gradients=[9.0, 20.0], amplitude=1.0,
                        omega=np.logspace(-1, 1, 20))

@@ -422,7 +422,7 @@ def _loop_stability(setup: GLASetup, designs: Mapping[str, GLADesign]
     from types import SimpleNamespace
 
     from casgla.diagnostics import equilibrium_stability
-    from casgla.gla.linear import _descriptor
+    from casgla.gla.linear import descriptor_loop
 
     info: dict[str, Any] = {}
     warns: list[str] = []
@@ -435,7 +435,7 @@ def _loop_stability(setup: GLASetup, designs: Mapping[str, GLADesign]
         if poles.real.max() > 1e-9 * scale:
             warns.append(f"{meth}: the closed loop on the ROM is unstable (max Re lambda = "
                          f"{poles.real.max():.4g} 1/s)")
-        Ea, Aa = _descriptor(d, setup.lin_rom, True)[:2]
+        Ea, Aa = descriptor_loop(d, setup.lin_rom, closed=True)[:2]
         chk = equilibrium_stability(SimpleNamespace(A=Aa, E=Ea),
                                     what=f"the {meth} closed loop on the full linear model")
         rec["full_linear_max_real"] = chk.max_real
@@ -521,16 +521,6 @@ class GLASetup:
     loops: dict = field(default_factory=dict)
     hinge: Any = None
     hinge_rom: Any = None
-
-    @property
-    def lin_r(self) -> Any:
-        """Alias of ``lin_rom``."""
-        return self.lin_rom
-
-    @property
-    def timings(self) -> dict:
-        """Alias of ``times``."""
-        return self.times
 
     @property
     def surface_index(self) -> int:

@@ -373,7 +373,7 @@ def evaluate_point(design, setup, *, label: str = "", gradients=None, amplitude=
     from casgla.sweep.worst_case import amplitude_rule
 
     t0 = time.perf_counter()
-    lin = setup.lin_r
+    lin = setup.lin_rom
     warns: list[str] = []
     if design.surface != setup.surface_index:
         raise ValueError(f"design: drives surface {design.surface}, the model's GLA surface "

@@ -592,7 +592,7 @@ def worst_gust(model: str = "uav", *, elements_scale: float = 1.0,
         if gradients is None else np.asarray(gradients, dtype=float)
     rule = amplitude_rule(amplitude, rho=setup.eq.rho, fg=fg)
     log(f"  gust amplitude: {rule.note}")
-    res = search(setup.system, setup.eq, setup.rom, setup.lin_r, d, gradients=H,
+    res = search(setup.system, setup.eq, setup.rom, setup.lin_rom, d, gradients=H,
                  amplitude=rule, model_name=model, condition=_condition_of(setup, d, method),
                  log=log, **kw)
     warns = tuple(dict.fromkeys((*setup.warnings, *res.warnings)))

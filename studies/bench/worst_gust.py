@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
             RomLoop(ctrl, setup.rom, dt=fam.dt, closed=closed).peaks(fam)
             r["rom_batched"].append(time.perf_counter() - t1)
             t1 = time.perf_counter()
-            linear_gust_peaks(ctrl, setup.lin_r, fam, closed=closed)
+            linear_gust_peaks(ctrl, setup.lin_rom, fam, closed=closed)
             r["linear_batched"].append(time.perf_counter() - t1)
         t1 = time.perf_counter()
         for j in range(H.size):
