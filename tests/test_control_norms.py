@@ -121,3 +121,30 @@ def test_closed_loop_wrong_names():
     K = ct.ss([], [], [], np.zeros((2, 2)), inputs=["a", "b"], outputs=["u_0", "u_1"])
     with pytest.raises(ValueError, match="must be the plant measurements"):
         closed_loop(P, K)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_energy_to_peak_with_a_slow_mode_nearly_unseen_by_the_output(seed):
+    """A closed loop with a pole at -1e-6 1/s that the output hardly sees: the Gramian is
+    ~1e6 along that mode and C W Cᵀ is O(1). In modal coordinates the answer is exact,
+    (CWCᵀ) = Σ_ij c_i c_j b_i b_j / -(λ_i + λ_j) = 1/2 + 1/60 + 2/31; the modes are mixed
+    by a similarity of condition 1e4. The Cholesky-factor (Hammarling) Gramian is then
+    accurate to ~eps·cond² = 2e-8 (measured ≤ 3.2e-8); 1e-6 is the bound. The plain
+    Bartels–Stewart Gramian misses it by up to 4e-3 on these seeds (and on the UAV's
+    constrained loop returned a negative variance, which was clipped to a zero peak)."""
+    from casgla.control.norms import energy_to_peak
+
+    lam = np.array([-1e-6, -1.0, -30.0])
+    exact = 1 / 2 + 1 / 60 + 2 / 31
+    rng = np.random.default_rng(seed)
+    Q1, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+    Q2, _ = np.linalg.qr(rng.standard_normal((3, 3)))
+    T = Q1 @ np.diag([1.0, 100.0, 1e4]) @ Q2
+    Ti = np.linalg.inv(T)
+    A = T @ np.diag(lam) @ Ti
+    B = T @ np.ones((3, 1))
+    C = np.array([[0.0, 1.0, 1.0]]) @ Ti
+    A0 = A.copy()
+    g = energy_to_peak((A, B, C, np.zeros((1, 1))))
+    assert g[0] ** 2 == pytest.approx(exact, rel=1e-6)
+    assert np.array_equal(A, A0)  # the solver's in-place Schur form is on a copy

@@ -411,6 +411,41 @@ def energy_to_peak(sys) -> np.ndarray:
         raise ValueError("energy_to_peak: the system has a feedthrough D ≠ 0 (infinite gain)")
     if not is_stable(A):
         raise ValueError("energy_to_peak: the system is unstable (infinite gain)")
-    W = sla.solve_continuous_lyapunov(A, -B @ B.T)
+    n, m = A.shape[0], B.shape[1]
+    if n == 0 or m == 0:
+        return np.zeros(C.shape[0])
+    # W = Uᵀ U from its Cholesky factor (Hammarling's method, SLICOT SB03OD): C W Cᵀ is a
+    # sum of squares, accurate also when a slow closed-loop mode makes W huge along a
+    # direction nearly orthogonal to C. The plain Bartels–Stewart W can lose the whole
+    # diagonal to cancellation there (measured: -6.6e-7 for +6.0e-7 on the UAV's
+    # constrained loop, whose slowest pole is at -2.4e-4 1/s).
+    try:
+        import slycot
+
+        Bp = np.zeros((max(n, m), n))
+        Bp[:m] = B.T
+        # copies: SB03OD overwrites its A (Schur form) and B arguments in place
+        U, scale, _ = slycot.sb03od(n, m, np.array(A.T, order="F"), np.zeros((n, n)),
+                                    np.array(Bp, order="F"), "C")
+        g2 = np.sum((np.asarray(U)[:n, :n] @ C.T) ** 2, axis=0) / scale**2
+    except (ImportError, ValueError, ArithmeticError, RuntimeError) as exc:
+        g2 = _energy_to_peak_balanced(A, B, C, exc)
+    if not np.all(np.isfinite(g2)):
+        raise ValueError("energy_to_peak: the Gramian is not finite")
+    return np.sqrt(g2)
+
+
+def _energy_to_peak_balanced(A, B, C, why) -> np.ndarray:
+    """``diag(C W Cᵀ)`` by Bartels–Stewart after diagonal balancing of ``A`` (without
+    SLICOT); a negative value beyond its rounding error raises."""
+    _, (sc, _) = sla.matrix_balance(A, permute=False, separate=True)
+    Ab = A / sc[:, None] * sc[None, :]
+    Bb, Cb = B / sc[:, None], C * sc[None, :]
+    W = sla.solve_continuous_lyapunov(Ab, -Bb @ Bb.T)
     W = 0.5 * (W + W.T)
-    return np.sqrt(np.maximum(np.diag(C @ W @ C.T), 0.0))
+    g2 = np.diag(Cb @ W @ Cb.T)
+    tol = 1e3 * np.finfo(float).eps * np.linalg.norm(W, 2) * np.sum(Cb**2, axis=1)
+    if np.any(g2 < -tol):
+        raise ValueError(f"energy_to_peak: the Gramian lost its accuracy (negative output "
+                         f"variance {g2.min():.3e}; SLICOT SB03OD unavailable: {why})")
+    return np.maximum(g2, 0.0)
