@@ -83,3 +83,23 @@ def test_time_limit_covers_the_fallbacks():
     P = bm.random_plant(7010, 10, nw=2, nz=2)
     with pytest.raises(SynthesisError, match="time limit"):
         LMI(time_limit=1e-6).design(P)
+
+
+def test_design_is_remembered_for_the_same_plant_and_options():
+    """A GLA run designs the unconstrained LMI and then the constrained one, which starts
+    from the same unconstrained design: it is solved once. Another plant or other options
+    are solved again."""
+    from casgla.control import lmi as lmi_mod
+
+    P = bm.aeroelastic_modal_plant(0)
+    lmi_mod._MEMO.clear()
+    a = LMI().design(P)
+    assert len(lmi_mod._MEMO) == 1
+    assert LMI().design(P) is a
+    b = LMI(margin=1e-3).design(P)
+    assert b is not a and len(lmi_mod._MEMO) == 2
+    P2 = bm.aeroelastic_modal_plant(1)
+    assert LMI().design(P2) is not a
+    for k in range(lmi_mod.MEMO_SIZE + 2):
+        LMI(margin=1e-4 * (k + 2)).design(bm.scalar_output_feedback(0.1 * k))
+    assert len(lmi_mod._MEMO) == lmi_mod.MEMO_SIZE

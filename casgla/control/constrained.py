@@ -24,6 +24,7 @@ Both report, per limit, the guaranteed worst-case peak and whether the limit is 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from collections.abc import Sequence
@@ -34,6 +35,7 @@ import control as ct
 import numpy as np
 
 from casgla.control._multiobjective import multiobjective_program
+from casgla.control._sdp import solve_clarabel
 from casgla.control._threads import dense_threads
 from casgla.control.lmi import (
     CERT_FLOOR,
@@ -266,6 +268,12 @@ def worst_peaks(plant: GeneralisedPlant, controller: ct.StateSpace, states: Sequ
                         energy)
 
 
+#: CLARABEL iterations of the coarse pass that balances the first coordinates.
+COARSE_ITERATIONS = 25
+#: A relaxation step is kept up only while it lowers the verified γ by this much [-].
+RELAX_GAIN = 1e-3
+
+
 @dataclass(frozen=True)
 class ConstrainedLMI:
     """Multi-objective LMI: min H∞(gust → performance) s.t. energy-to-peak output limits.
@@ -277,13 +285,14 @@ class ConstrainedLMI:
     1. the unconstrained ``LMI()`` design; if its exact worst-case peaks meet the limits
        it is the constrained optimum too and is returned;
     2. otherwise min γ of the multi-objective LMI (z scaled by the unconstrained γ, state
-       coordinates re-balanced by each solution's X, Y), solved by CLARABEL with CVXOPT and
-       SCS as fallbacks;
+       coordinates balanced first by a short coarse solve, then by each solution's X, Y),
+       solved by CLARABEL with CVXOPT and SCS as fallbacks;
     3. the controller at ``γ_c = (1 + margin) γ`` (margins up to 10 %), accepted once its
        loop is stable, within γ_c, and its exact (Gramian) peaks meet the limits;
     4. the common Lyapunov certificate is conservative (exact peaks below the certified
        bound): each active bound is relaxed by ``limit / exact peak`` and the design
-       repeated (``max_relax`` times; an infeasible LMI is relaxed by 2× twice), the best
+       repeated (at most ``max_relax`` times, and only while each step lowers the
+       verified γ by ``RELAX_GAIN``; an infeasible LMI is relaxed by 2× twice), the best
        verified controller that meets every limit exactly is kept.
 
     Parameters
@@ -425,8 +434,10 @@ class ConstrainedLMI:
         relax = np.ones(len(specs))
         good = None        # largest relaxation known to give a controller within the limits
         over = None        # smallest relaxation known to be infeasible or over the limits
+        balanced = False
         for it in range(self.max_relax + 3):
-            res = self._attempt(sc, T, base, relax, b0, rows, drows, lims, log)
+            res = self._attempt(sc, T, base, relax, b0, rows, drows, lims, log,
+                                first=not balanced)
             history.append({"relax": relax.tolist(), **{k: v for k, v in res.items()
                                                         if k in ("status", "gamma",
                                                                  "gamma_lmi", "peaks")}})
@@ -435,12 +446,16 @@ class ConstrainedLMI:
                 st = "failed"   # a feedthrough: no finite peak to scale the bounds by
             if st == "ok":
                 T = res["T"]
+                balanced = True
                 p = res["peaks"]
                 if np.all(p <= lims * (1.0 + 1e-3)):
+                    gain = best is None or res["gamma"] < best["gamma"] * (1.0 - RELAX_GAIN)
                     if best is None or res["gamma"] < best["gamma"]:
                         best = dict(res, relax=relax.copy())
                     good = relax.copy()
-                    if it >= self.max_relax:
+                    if it >= self.max_relax or not gain:
+                        # a looser certificate that no longer lowers γ: the relaxation
+                        # has converged
                         break
                     # relax the bounds the certificate holds tightly but the exact peak
                     # does not reach (the common Lyapunov matrix is conservative)
@@ -531,24 +546,44 @@ class ConstrainedLMI:
                      "solve_time": time.perf_counter() - t0})
         return RawDesign(*K, float(g_a), diag, gamma_optimal=float(g_a), w=gusts, z=perf)
 
-    def _attempt(self, sc, T, base, relax, b0, rows, drows, lims, log):
+    def _attempt(self, sc, T, base, relax, b0, rows, drows, lims, log, *, first=True):
         """One design with the LMI bounds ``ν_i relax_i``: min γ in the coordinates ``T``
-        and in those balancing its solution (the better kept), then the reconstruction."""
+        and in those balancing its solution (the better kept), then the reconstruction.
+
+        ``first``: ``T`` is not yet balanced by a solution of this program (a coarse pass
+        balances it first); otherwise a second min-γ pass is run only if the first one
+        was inaccurate."""
         def rows_in(TT):
             return [(c @ TT / r, d / r) for (c, d), r in zip(base, relax, strict=True)]
 
         passes = []
         TT = T
-        for k in range(2):
+        coarse_done = not first
+        k = 0
+        while k < 2:
+            if k == 1 and not first and passes and not passes[0][0]:
+                break  # coordinates from the previous design, an accurate pass: enough
             scT = transform_states(sc, TT)
             try:
-                g, X, Y, info = self._min_gamma(scT, rows_in(TT))
+                # the first pass of a first attempt tries CLARABEL alone: where it fails
+                # numerically (the 25-state UAV plant in the certificate's coordinates;
+                # CVXOPT then needs its 100 iterations, 69 s), a short coarse CLARABEL
+                # run re-balances the coordinates and the pass is repeated in them
+                only = k == 0 and not coarse_done
+                g, X, Y, info = self._min_gamma(scT, rows_in(TT), single=only)
             except (SynthesisError, np.linalg.LinAlgError) as exc:
                 log.append(f"min γ pass {k + 1} (relax {np.round(relax, 4).tolist()}): {exc}")
                 if k == 0 and "infeasible" in str(exc):
                     return {"status": "infeasible"}
+                if k == 0 and not coarse_done:
+                    coarse_done = True
+                    Tb = self._coarse_coordinates(scT, rows_in(TT), log)
+                    if Tb is not None:
+                        TT = TT @ Tb
+                    continue
                 break
             passes.append((bool(info.get("inaccurate")), g, scT, TT, info, X, Y))
+            k += 1
             try:
                 TT = TT @ contragredient(X, Y)
             except np.linalg.LinAlgError:
@@ -591,10 +626,32 @@ class ConstrainedLMI:
                         "margin": margin, "info": info, "info_c": info_c}
         return {"status": "failed"}
 
-    def _min_gamma(self, sc, rws):
+    def _coarse_coordinates(self, sc, rws, log) -> np.ndarray | None:
+        """Coordinates balancing a short (``COARSE_ITERATIONS``) CLARABEL solve of min γ, or
+        None if it gives no positive definite X, Y."""
         prog, c, v = multiobjective_program(sc.b, rws, mu=None, bound=self.kappa,
                                             eps=self._lmi.eps, alpha=self._alpha[0])
-        x, info = self._lmi._run(prog, c, "constrained-lmi (min γ)")
+        try:
+            sol = solve_clarabel(prog, c, max_iter=COARSE_ITERATIONS, tol=1e-6)
+        except Exception as exc:  # a solver crash: the accurate passes go on without it
+            log.append(f"coarse pass: {type(exc).__name__}: {exc}")
+            return None
+        if not np.all(np.isfinite(sol.x)):
+            log.append(f"coarse pass: {sol.status}, no finite point")
+            return None
+        X, Y = v[0].value(sol.x), v[1].value(sol.x)
+        try:
+            return contragredient(0.5 * (X + X.T), 0.5 * (Y + Y.T))
+        except np.linalg.LinAlgError:
+            log.append(f"coarse pass: {sol.status}, X or Y not positive definite")
+            return None
+
+    def _min_gamma(self, sc, rws, *, single: bool = False):
+        """min γ; ``single``: CLARABEL alone (no fallback solvers)."""
+        prog, c, v = multiobjective_program(sc.b, rws, mu=None, bound=self.kappa,
+                                            eps=self._lmi.eps, alpha=self._alpha[0])
+        lmi = dataclasses.replace(self._lmi, fallback=None) if single else self._lmi
+        x, info = lmi._run(prog, c, "constrained-lmi (min γ)")
         mu = float(x[v[6].offset])
         if not (np.isfinite(mu) and mu > 0):
             raise SynthesisError(f"constrained-lmi (min γ): γ² = {mu} is not a bound", info)

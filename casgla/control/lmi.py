@@ -243,6 +243,27 @@ def unscale(sc: Scaled, Ak, Bk, Ck, Dk):
     return Ak, Bk, Ck, Dk
 
 
+#: Designs remembered by :meth:`LMI.design` (same plant and options, bit for bit).
+MEMO_SIZE = 4
+_MEMO: dict[str, tuple[RawDesign, list]] = {}
+
+
+def _memo_key(strategy, plant: GeneralisedPlant) -> str:
+    import dataclasses
+    import hashlib
+
+    h = hashlib.sha256()
+    sys_ = plant.system
+    for m in (sys_.A, sys_.B, sys_.C, sys_.D):
+        a = np.ascontiguousarray(np.asarray(m, dtype=float))
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    h.update(repr((plant.w, plant.u, plant.z, plant.y, tuple(sys_.state_labels))).encode())
+    h.update(repr([(f.name, getattr(strategy, f.name)) for f in dataclasses.fields(strategy)
+                   if f.compare]).encode())
+    return h.hexdigest()
+
+
 @dataclass(frozen=True)
 class LMI:
     """Bounded-real-lemma H∞ synthesis (see the module docstring).
@@ -322,14 +343,34 @@ class LMI:
         return first + second, final
 
     def design(self, plant: GeneralisedPlant) -> RawDesign:
-        """Solve the LMI synthesis for ``plant``; raises SynthesisError / ValueError."""
+        """Solve the LMI synthesis for ``plant``; raises SynthesisError / ValueError.
+
+        The result is remembered for the same plant (bit for bit) and options (the last
+        ``MEMO_SIZE``; a GLA run designs the unconstrained LMI, then the constrained one
+        starts from it), its warnings repeated."""
+        key = _memo_key(self, plant)
+        hit = _MEMO.get(key)
+        if hit is not None:
+            raw, caught = hit
+            for w in caught:
+                warnings.warn(w.message, w.category, stacklevel=2)
+            return raw
         # one deadline for the whole design, fallbacks included
         self._deadline[0] = None if self.time_limit is None else \
             time.perf_counter() + self.time_limit
-        with dense_threads(plant.n_states):
-            if self.formulation == "sgc":
-                return self._design_sgc(plant)
-            return self._design_elimination(plant)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            with dense_threads(plant.n_states):
+                if self.formulation == "sgc":
+                    raw = self._design_sgc(plant)
+                else:
+                    raw = self._design_elimination(plant)
+        for w in caught:
+            warnings.warn(w.message, w.category, stacklevel=2)
+        _MEMO[key] = (raw, list(caught))
+        while len(_MEMO) > MEMO_SIZE:
+            _MEMO.pop(next(iter(_MEMO)))
+        return raw
 
     # -- elimination (default) --------------------------------------------------------
     def _run(self, prog, c, what: str, *, final: bool = False, solver: str | None = None
