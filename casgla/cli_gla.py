@@ -98,6 +98,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="hinge-moment limit of the constrained design [N m] (increment of "
                         "the GLA surface's hinge moment; default: not limited); only with "
                         "--method constrained or all")
+    p.add_argument("--performance", nargs="+", metavar="NAME[:W]", default=None,
+                   help="regulated outputs of the H-infinity criterion with optional weights "
+                   "[m per output unit] (default tip_z, the paper's); e.g. 'tip_z pitch:2' "
+                   "also penalises the pitch deviation (rad). Outputs: tip_z, root_moment; "
+                   "free flight also pitch, pitch_rate, v_z, climb_rate")
     p.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
     p.add_argument("--gust-weight", choices=("none", "von_karman"), default="none",
                    help="spectral weight of the design gust (default none, the paper's)")
@@ -112,6 +117,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-rigid-modes", action="store_true",
                    help="free flight: do not force the short period and phugoid into the ROM")
     p.set_defaults(func=cmd_gla)
+
+
+def _performance(items: list[str] | None) -> tuple[tuple[str, ...], tuple[float, ...] | None]:
+    """``["tip_z", "pitch:2"]`` → ``(("tip_z", "pitch"), (1.0, 2.0))``."""
+    if not items:
+        return ("tip_z",), None
+    names, weights = [], []
+    for it in items:
+        nm, _, w = it.partition(":")
+        try:
+            wv = float(w) if w else 1.0
+        except ValueError:
+            wv = float("nan")
+        if not nm or not (np.isfinite(wv) and wv >= 0):
+            raise ValueError(f"--performance: NAME[:WEIGHT] with a weight >= 0 [m per output "
+                             f"unit], got {it!r}")
+        if nm in names:
+            raise ValueError(f"--performance: {nm!r} given twice")
+        names.append(nm)
+        weights.append(wv)
+    if not any(w > 0 for w in weights):
+        raise ValueError("--performance: at least one weight must be > 0")
+    return tuple(names), tuple(weights)
 
 
 def _case(args: argparse.Namespace):
@@ -167,10 +195,19 @@ def _case(args: argparse.Namespace):
     if args.aoa is not None and not (np.isfinite(args.aoa) and abs(args.aoa) < 90):
         raise ValueError(f"--aoa: root angle of attack must be in (-90, 90) deg, got "
                          f"{args.aoa}")
+    perf, wz = _performance(args.performance)
+    from casgla.system import output_names
+
+    known = output_names(family)
+    bad = [nm for nm in perf if nm not in known]
+    if bad:
+        raise ValueError(f"--performance: unknown output(s) {bad}; a {family} model has "
+                         f"{list(known)}")
     gravity = 9.80665 if args.gravity else 0.0 if args.no_gravity else None
     return GLACase(model=args.model, speed=args.speed, rho=args.rho,
                    aoa=None if args.aoa is None else float(np.deg2rad(args.aoa)),
-                   gravity=gravity, Kc=args.kc, methods=methods,
+                   gravity=gravity, Kc=args.kc, methods=methods, performance=perf,
+                   performance_weights=wz,
                    amplitude=args.amplitude, seed=args.seed,
                    delta_max=None if args.delta_max is None else float(np.deg2rad(
                        args.delta_max)),

@@ -29,7 +29,7 @@ from casgla.assembly import AssembledDAE
 from casgla.linearise import LinearModel
 
 __all__ = ["AeroelasticSystem", "Equilibrium", "Output", "build_system", "family_of",
-           "output_rows"]
+           "output_names", "output_rows"]
 
 
 @dataclass(frozen=True)
@@ -134,6 +134,19 @@ def family_of(aircraft: Aircraft) -> str:
     """``"flight"`` for a free aircraft (``[boundary] type = "free"``) with thrust, else
     ``"wing"`` (clamped at its boundary node)."""
     return "flight" if aircraft.boundary == "free" and aircraft.thrust else "wing"
+
+
+def output_names(family: str) -> tuple[str, ...]:
+    """Names of the outputs of a family's systems (``AeroelasticSystem.outputs``)."""
+    if family == "wing":
+        from casgla.wing.system import WingSystem
+
+        return WingSystem.OUTPUT_NAMES
+    if family == "flight":
+        from casgla.flight.system import FlightSystem
+
+        return FlightSystem.OUTPUT_NAMES
+    raise ValueError(f"family: must be 'wing' or 'flight', got {family!r}")
 
 
 def build_system(aircraft: Aircraft, *, family: str | None = None, **options: Any

@@ -90,3 +90,34 @@ def test_zero_gust_drift_and_flap_limits_in_the_nonlinear_loop(uav_run):
         first = at[0]
         assert (np.sign(v[first:]) != np.sign(v[first])).any()  # left the first stop
         assert not (np.abs(v[-len(v) // 4:]) >= 0.8 * lim).all()  # not held at a stop
+
+
+def test_rigid_body_penalty_in_the_criterion(uav_run):
+    """Regulated outputs with weights (``GLACase.performance``): a zero weight leaves the
+    optimum unchanged, a positive one cannot lower it (an output added to z), and the
+    weights are kept with the design."""
+    from casgla.control import Riccati
+    from casgla.gla.design import design
+
+    setup, designs, *_ = uav_run
+    opts = {k: v for k, v in setup.design_options.items()
+            if k not in ("performance", "performance_weights")}
+    m = Riccati()
+    g_tip = design(setup.rom, method=m, **opts).gamma
+    zero = design(setup.rom, method=m, performance=("tip_z", "pitch"),
+                  performance_weights=(1.0, 0.0), **opts)
+    both = design(setup.rom, method=m, performance=("tip_z", "pitch"),
+                  performance_weights=(1.0, 2.0), **opts)
+    # the verified norms of two near-optimal controllers of the same problem agree within
+    # the γ-iteration's stated accuracy (1e-3 relative)
+    assert zero.gamma == pytest.approx(g_tip, rel=2e-3)
+    assert both.gamma >= g_tip * (1 - 2e-3)
+    assert both.performance == ("tip_z", "pitch") and both.performance_weights == (1.0, 2.0)
+    assert both.plant.z[:2] == ("z_tip_z", "z_pitch")
+    with pytest.raises(ValueError, match="performance_weights"):
+        design(setup.rom, method=m, performance=("tip_z", "pitch"),
+               performance_weights=(1.0,), **opts)
+    with pytest.raises(ValueError, match="performance"):
+        GLACase(model="uav", performance=())
+    with pytest.raises(ValueError, match="performance_weights"):
+        GLACase(model="uav", performance=("tip_z",), performance_weights=(-1.0,))

@@ -43,6 +43,8 @@ class FlightSystem:
     """
 
     family = "flight"
+    #: Names of :meth:`outputs` (known before a model is built).
+    OUTPUT_NAMES = ("tip_z", "root_moment", "pitch_rate", "v_z", "climb_rate", "pitch")
 
     def __init__(self, aircraft: Aircraft, **options: Any):
         self.model: FreeFlightModel = build_free_flight(aircraft, **options)

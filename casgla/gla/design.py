@@ -91,6 +91,9 @@ class GLADesign:
         Measured output (a row name of the reduced model's ``C``).
     performance : tuple of str
         Regulated outputs.
+    performance_weights : tuple of float
+        Weight of each regulated output in ``z`` [m per output unit: the tip row's 1
+        makes ``z`` a length].
     gust_shape : ndarray (n_strips,)
         Weights of the design gust on the strips' gust columns [-].
     limits : tuple of (float or None, float or None)
@@ -115,6 +118,11 @@ class GLADesign:
     limits: tuple[float | None, float | None] = (None, None)
     gust_model: dict = field(default_factory=dict)
     hinge_max: float | None = None
+    performance_weights: tuple[float, ...] | None = None
+
+    def __post_init__(self):
+        if self.performance_weights is None:
+            object.__setattr__(self, "performance_weights", (1.0,) * len(self.performance))
 
     @property
     def measurement_name(self) -> str:
@@ -131,7 +139,8 @@ class GLADesign:
                 "surface": self.surface, "measurement": self.measurement,
                 "performance": list(self.performance), "gust_shape": self.gust_shape,
                 "limits": list(self.limits), "gust_model": dict(self.gust_model),
-                "hinge_max": self.hinge_max}
+                "hinge_max": self.hinge_max,
+                "performance_weights": list(self.performance_weights)}
         return write_json(path.with_suffix(".json"), meta, force=True)
 
     @classmethod
@@ -144,7 +153,9 @@ class GLADesign:
                    float(meta["gamma"]), float(meta["Kc"]), meta["method"],
                    int(meta["surface"]), meta["measurement"], tuple(meta["performance"]),
                    np.asarray(meta["gust_shape"], dtype=float), tuple(meta["limits"]),
-                   dict(meta.get("gust_model", {})), meta.get("hinge_max"))
+                   dict(meta.get("gust_model", {})), meta.get("hinge_max"),
+                   tuple(float(v) for v in meta.get("performance_weights",
+                                                    [1.0] * len(meta["performance"]))))
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Controller ``(Ak, Bk, Ck, Dk)``: ``xk' = Ak xk + Bk y``, ``δ̈ = Ck xk + Dk y``."""
@@ -324,6 +335,7 @@ def hinge_plant_row(plant: GeneralisedPlant, hinge, surface: int, *, name: str |
 
 def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any = None,
            measurement: str = "tip_z", performance: Sequence[str] = ("tip_z",),
+           performance_weights: Sequence[float] | None = None,
            gust_shape: np.ndarray | None = None,
            surface_names: Sequence[str] | None = None,
            gust_delays: np.ndarray | None = None, gust_weight: str = "none",
@@ -348,6 +360,10 @@ def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any
         bending moment [N m]).
     performance : sequence of str
         Regulated outputs ``C_z`` (names in ``rom.output_names``).
+    performance_weights : sequence of float, optional
+        One finite weight >= 0 per regulated output (not all 0), the rows of ``C_z`` are
+        scaled by them [m per output unit]; default all 1. E.g. ``("tip_z", "pitch")``
+        with ``(1, 2)`` counts 1 rad of pitch deviation like 2 m of tip deflection.
     gust_shape : ndarray (n_strips,), optional
         Weights of the scalar design gust on each strip's gust column (default all 1).
     surface_names : sequence of str, optional
@@ -393,6 +409,16 @@ def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any
     if not performance:
         raise ValueError("performance: at least one regulated output is required")
     c_perf = np.vstack([_row(rom, p, "performance") for p in performance])
+    if performance_weights is None:
+        wz = np.ones(len(performance))
+    else:
+        wz = np.asarray(performance_weights, dtype=float).ravel()
+        if wz.shape != (len(performance),) or not np.all(np.isfinite(wz)) \
+                or np.any(wz < 0) or not np.any(wz > 0):
+            raise ValueError(f"performance_weights [m per output unit]: need "
+                             f"{len(performance)} finite weights >= 0 (one per performance "
+                             f"output {performance}), not all 0; got {performance_weights!r}")
+    c_perf = wz[:, None] * c_perf
     Bg = np.asarray(rom.Bg, dtype=float)
     if gust_shape is None:
         g = np.ones(Bg.shape[1])
@@ -442,4 +468,4 @@ def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any
     return GLADesign(controller=ctrl, plant=plant, gamma=float(ctrl.gamma_verified), Kc=kc,
                      method=ctrl.method, surface=js, measurement=measurement,
                      performance=performance, gust_shape=g, limits=limits, gust_model=grec,
-                     hinge_max=hmax)
+                     hinge_max=hmax, performance_weights=tuple(float(v) for v in wz))

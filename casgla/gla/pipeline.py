@@ -65,6 +65,14 @@ class GLACase:
         GLA surface; None: the model's ``flight.gla_surface``.
     Kc : float
         Weight on the flap acceleration [-] (> 0).
+    performance : tuple of str
+        Regulated outputs of the H∞ criterion (names of the model's outputs: ``tip_z``,
+        ``root_moment``; in free flight also ``pitch``, ``pitch_rate``, ``v_z``,
+        ``climb_rate``); the paper's: the tip alone.
+    performance_weights : tuple of float or None
+        Their weights in ``z`` [m per output unit] (None: all 1); e.g. ``("tip_z",
+        "pitch")`` with ``(1, 2)`` penalises the rigid-body pitch deviation alongside the
+        tip.
     gust_weight : {"none", "von_karman"}
         Spectral weight of the design gust (:mod:`casgla.gla.design`; the paper: none).
     gust_delays : bool
@@ -123,6 +131,8 @@ class GLACase:
     gravity: float | None = None
     surface: str | None = None
     Kc: float = 1.0
+    performance: tuple[str, ...] = ("tip_z",)
+    performance_weights: tuple[float, ...] | None = None
     gust_weight: str = "none"
     gust_delays: bool = True
     methods: tuple[str, ...] = METHODS
@@ -159,6 +169,17 @@ class GLACase:
         if self.gust_weight not in GUST_WEIGHTS:
             raise ValueError(f"gust_weight: must be one of {GUST_WEIGHTS}, got "
                              f"{self.gust_weight!r}")
+        if isinstance(self.performance, str) or not self.performance:
+            raise ValueError(f"performance: a tuple of one or more output names, got "
+                             f"{self.performance!r}")
+        if self.performance_weights is not None:
+            wz = np.asarray(self.performance_weights, dtype=float).ravel()
+            if wz.shape != (len(self.performance),) or not np.all(np.isfinite(wz)) \
+                    or np.any(wz < 0) or not np.any(wz > 0):
+                raise ValueError(f"performance_weights [m per output unit]: need "
+                                 f"{len(self.performance)} finite weights >= 0 (one per "
+                                 f"performance output), not all 0; got "
+                                 f"{self.performance_weights!r}")
         if self.family not in (None, "wing", "flight"):
             raise ValueError(f"family: 'wing', 'flight' or None, got {self.family!r}")
         if not (0.0 < self.limit_fraction <= 1.0):
@@ -559,6 +580,10 @@ def prepare(case: GLACase, *, mass=None, log: Callable[[str], None] = print) -> 
                                 rigid_modes=case.rigid_modes)
     times["rom"] = time.perf_counter() - t1
     isurf = system.surface_names.index(cond["surface"])
+    unknown = [p for p in case.performance if p not in rom.output_names]
+    if unknown:
+        raise ValueError(f"performance: unknown output(s) {unknown}; the {system.family} "
+                         f"model's outputs are {list(rom.output_names)}")
     stab, w = _stability(system, lin_r, rom)
     warns += w
     x_le = np.asarray(system.strip_le_x, dtype=float)
@@ -592,10 +617,16 @@ def prepare(case: GLACase, *, mass=None, log: Callable[[str], None] = print) -> 
     cond.update({"amplitude": amp, "duration": case.duration, "gust_energy": energy,
                  "sigma": sigma, "sigma_record": rec.sigma, "length_scale": case.length_scale,
                  "vk_duration": case.vk_duration, "seed": case.seed,
-                 "gust_weight": case.gust_weight, "gust_delays": case.gust_delays})
+                 "gust_weight": case.gust_weight, "gust_delays": case.gust_delays,
+                 "performance": list(case.performance),
+                 "performance_weights": None if case.performance_weights is None
+                 else list(case.performance_weights)})
     dkw = {"surface": cond["surface"], "Kc": case.Kc, "surface_names": system.surface_names,
            "gust_delays": (x_le - x_ref) / U if case.gust_delays else None,
-           "gust_weight": case.gust_weight, "speed": U, "length_scale": case.length_scale}
+           "gust_weight": case.gust_weight, "speed": U, "length_scale": case.length_scale,
+           "performance": tuple(case.performance),
+           "performance_weights": None if case.performance_weights is None
+           else tuple(case.performance_weights)}
     rom_info = {"reducer": "casgla.rom", "m": int(lam.size), "eigenvalues_real": lam.real,
                 "eigenvalues_imag": lam.imag, "n_full": int(lin.n),
                 "n_elements": int(ac.n_elements),
@@ -815,6 +846,8 @@ def summary(run: GLARun) -> dict[str, Any]:
                   "order": c.order, "solve_time": c.solve_time, "Kc": d.Kc,
                   "delta_max": d.limits[0], "rate_max": d.limits[1],
                   "hinge_max": getattr(d, "hinge_max", None),
+                  "performance": list(d.performance),
+                  "performance_weights": list(d.performance_weights),
                   "limit_reports": [{"output": r.state, "limit": r.limit,
                                      "worst_peak": r.worst_peak, "slack": r.slack,
                                      "active": r.active}

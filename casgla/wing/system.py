@@ -35,6 +35,8 @@ class WingSystem:
     """
 
     family = "wing"
+    #: Names of :meth:`outputs` (known before a model is built).
+    OUTPUT_NAMES = ("tip_z", "tip_twist", "root_moment")
 
     def __init__(self, aircraft: Aircraft, **options: Any):
         self.model: CoupledModel = build_coupled(aircraft, **options)

@@ -1,8 +1,8 @@
 """Figures of the free-flight GLA study from its saved results (``run.py`` first).
 
-* ``<part>_gusts.png`` (part ``paper`` and ``weighted``): open vs closed tip displacement
-  relative to the body and flap angle of the full nonlinear aircraft, 1-cos gust and Von
-  Kármán turbulence (the paper's figures);
+* ``<part>_gusts.png`` (parts ``paper``, ``weighted`` and ``rigid``): open vs closed tip
+  displacement relative to the body and flap angle of the full nonlinear aircraft, 1-cos
+  gust and Von Kármán turbulence (the paper's figures);
 * ``<part>_rigid.png``: the rigid-body trajectory deviation (altitude, pitch, normal load
   factor) under the 1-cos gust;
 * ``kc.png``: the K_c trade-off: tip reduction, flap use and altitude deviation vs K_c.
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     res = args.results
     made = []
-    for part in ("paper", "weighted"):
+    for part in ("paper", "weighted", "rigid"):
         js, npz = res / f"{part}.json", res / f"{part}.npz"
         if js.exists() and npz.exists():
             meta = json.loads(js.read_text())

@@ -12,6 +12,9 @@ validated on the full nonlinear free-flying aircraft (IDAS), under the paper's 1
   (``gust_weight="von_karman"``) at ``K_c = 0.03``;
 * ``kc``: the K_c trade-off (tip reduction vs flap use vs rigid-body deviation) for both
   formulations, ROM and full linear at every K_c, full nonlinear at three;
+* ``rigid``: the ``weighted`` formulation with the rigid-body pitch deviation added to the
+  criterion, ``z = [tip; w_θ θ; K_c δ̈]``, ``w_θ`` = open-loop 1-cos tip peak / pitch
+  peak on the ROM (each output counted relative to its own open-loop peak; not tuned);
 * ``paper_rom``: the paper's ROM size (3 gust + 5 oscillatory modes, no rigid-body or lag
   modes) against the default selection (FRF errors and closed-loop figures).
 
@@ -33,7 +36,7 @@ from casgla.gla.pipeline import GLACase, run_gla, summary, table
 from casgla.gla.tradeoff import kc_tradeoff
 from casgla.io import check_new, write_json
 
-PARTS = ("paper", "weighted", "kc", "paper_rom")
+PARTS = ("paper", "weighted", "rigid", "kc", "paper_rom")
 KCS = (0.03, 0.1, 0.3, 1.0, 3.0, 10.0, 30.0)
 KCS_NONLINEAR = (0.03, 1.0, 30.0)
 
@@ -108,6 +111,30 @@ def weighted(model: str, quick: bool, out: Path) -> dict:
     run = run_gla(_case(model, quick, gust_weight="von_karman", Kc=0.03,
                         methods=("riccati", "lmi")))
     data = _save_run(run, out, "weighted")
+    data["checks"] = _checks(run)
+    return data
+
+
+def rigid(model: str, quick: bool, out: Path) -> dict:
+    import dataclasses
+
+    from casgla.control import Riccati
+    from casgla.gla.design import design
+    from casgla.gla.linear import simulate_rom
+    from casgla.gla.pipeline import RICCATI_EPS, prepare
+
+    case = _case(model, quick, gust_weight="von_karman", Kc=0.03, methods=("riccati", "lmi"))
+    setup = prepare(case, log=lambda *_: None)
+    fld, tt, _ = setup.gusts["one_minus_cosine"]
+    # the open loop does not depend on the controller: any design supplies the plumbing
+    d0 = design(setup.rom, method=Riccati(regularise=RICCATI_EPS), **setup.design_options)
+    o = simulate_rom(d0, setup.rom, tt, gust=fld, closed=False)
+    w_pitch = float(np.max(np.abs(o.tip_z)) / np.max(np.abs(o.outputs["pitch"])))
+    print(f"  pitch weight {w_pitch:.4g} m/rad (open-loop ROM tip / pitch peaks)")
+    run = run_gla(dataclasses.replace(case, performance=("tip_z", "pitch"),
+                                      performance_weights=(1.0, w_pitch)))
+    data = _save_run(run, out, "rigid")
+    data["pitch_weight"] = w_pitch
     data["checks"] = _checks(run)
     return data
 
