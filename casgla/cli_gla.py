@@ -103,6 +103,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "[m per output unit] (default tip_z, the paper's); e.g. 'tip_z pitch:2' "
                    "also penalises the pitch deviation (rad). Outputs: tip_z, root_moment; "
                    "free flight also pitch, pitch_rate, v_z, climb_rate")
+    p.add_argument("--riccati-continuation", action="store_true",
+                   help="Riccati design by eps-continuation to the given (singular) plant's "
+                   "optimum instead of the fixed regularisation eps = 1e-4")
     p.add_argument("--seed", type=int, default=0, help="turbulence seed (default 0)")
     p.add_argument("--gust-weight", choices=("none", "von_karman"), default="none",
                    help="spectral weight of the design gust (default none, the paper's)")
@@ -143,7 +146,7 @@ def _performance(items: list[str] | None) -> tuple[tuple[str, ...], tuple[float,
 
 
 def _case(args: argparse.Namespace):
-    from casgla.gla.pipeline import METHODS, GLACase
+    from casgla.gla.pipeline import METHODS, RICCATI_EPS, GLACase
 
     try:
         float(args.model)
@@ -195,6 +198,9 @@ def _case(args: argparse.Namespace):
     if args.aoa is not None and not (np.isfinite(args.aoa) and abs(args.aoa) < 90):
         raise ValueError(f"--aoa: root angle of attack must be in (-90, 90) deg, got "
                          f"{args.aoa}")
+    if args.riccati_continuation and "riccati" not in methods:
+        raise ValueError(f"--riccati-continuation: applies to the Riccati design; it does not "
+                         f"apply to --method {args.method}")
     perf, wz = _performance(args.performance)
     from casgla.system import output_names
 
@@ -206,6 +212,7 @@ def _case(args: argparse.Namespace):
     gravity = 9.80665 if args.gravity else 0.0 if args.no_gravity else None
     return GLACase(model=args.model, speed=args.speed, rho=args.rho,
                    aoa=None if args.aoa is None else float(np.deg2rad(args.aoa)),
+                   riccati_eps=None if args.riccati_continuation else RICCATI_EPS,
                    gravity=gravity, Kc=args.kc, methods=methods, performance=perf,
                    performance_weights=wz,
                    amplitude=args.amplitude, seed=args.seed,

@@ -121,3 +121,18 @@ def test_rigid_body_penalty_in_the_criterion(uav_run):
         GLACase(model="uav", performance=())
     with pytest.raises(ValueError, match="performance_weights"):
         GLACase(model="uav", performance=("tip_z",), performance_weights=(-1.0,))
+
+
+def test_fixed_eps_riccati_is_compared_with_the_lmi_optimum(uav_run):
+    """The fixed-ε Riccati design is optimal for the regularised plant; the loop records
+    how far its norm on the design plant is above the LMI optimum and warns beyond 0.5 %."""
+    setup, *_ = uav_run
+    n_warn = len(setup.warnings)
+    make_designs(setup, ("riccati", "lmi"), log=lambda *_: None)
+    gap = setup.condition["riccati_vs_lmi"]
+    assert np.isfinite(gap) and gap > -1e-3  # the LMI is the optimum (to its accuracy)
+    warned = any(w.startswith("riccati: its controller's norm") for w in
+                 setup.warnings[n_warn:])
+    assert warned == (gap > 5e-3)
+    with pytest.raises(ValueError, match="riccati_eps"):
+        GLACase(model="uav", riccati_eps=0.0)

@@ -114,6 +114,10 @@ class GLACase:
         Hinge-moment limit of the constrained design [N m] (increment of the GLA surface's
         hinge moment from the equilibrium, energy-to-peak like the flap limits); None: not
         limited.
+    riccati_eps : float or None
+        Regularisation ε of the Riccati design (default :data:`RICCATI_EPS`; its γ is
+        that of the regularised plant, and a Riccati design more than 0.5 % above the LMI
+        optimum is warned about); None: the ε-continuation to the given plant's optimum.
     rtol, atol : float
         IDAS tolerances of the nonlinear simulations.
     dt : float
@@ -153,6 +157,7 @@ class GLACase:
     rate_max: float | None = None
     limit_fraction: float = 0.6
     hinge_max: float | None = None
+    riccati_eps: float | None = RICCATI_EPS
     rtol: float = 1e-5
     atol: float = 1e-6
     dt: float = 0.01
@@ -194,6 +199,10 @@ class GLACase:
                             ("rtol", self.rtol, "-"), ("atol", self.atol, "-")):
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{nm} [{unit}]: must be finite and > 0, got {v!r}")
+        if self.riccati_eps is not None and not (np.isfinite(self.riccati_eps)
+                                                 and 0 < self.riccati_eps <= 1):
+            raise ValueError(f"riccati_eps [-]: must be in (0, 1] or None, got "
+                             f"{self.riccati_eps!r}")
         if self.amplitude is not None and not (np.isfinite(self.amplitude)
                                                and self.amplitude > 0):
             raise ValueError(f"amplitude [m/s]: must be finite and > 0, got {self.amplitude!r}")
@@ -665,14 +674,14 @@ def make_designs(setup: GLASetup, methods: Sequence[str] | None = None, *,
         t2 = time.perf_counter()
         try:
             if meth == "riccati":
-                strat = Riccati(regularise=RICCATI_EPS)
+                strat = Riccati(regularise=case.riccati_eps)
             elif meth == "lmi":
                 strat = LMI()
             else:
                 if limits[0] is None or limits[1] is None:
                     # the reference peaks: the LMI design's, else the Riccati design's
                     ref = designs.get("lmi") or designs.get("riccati") or design(
-                        rom, method=Riccati(regularise=RICCATI_EPS), **dkw)
+                        rom, method=Riccati(regularise=case.riccati_eps), **dkw)
                     r = simulate_rom(ref, rom, t_cos, gust=f1)
                     limits = (limits[0] or case.limit_fraction * float(np.max(np.abs(r.delta))),
                               limits[1] or case.limit_fraction
@@ -693,6 +702,20 @@ def make_designs(setup: GLASetup, methods: Sequence[str] | None = None, *,
         setup.times[f"design_{meth}"] = time.perf_counter() - t2
         log(f"  design {meth}: gamma verified {designs[meth].gamma:.5g}, order "
             f"{designs[meth].controller.order} ({setup.times[f'design_{meth}']:.1f} s)")
+    if "riccati" in designs and "lmi" in designs:
+        # the fixed-ε Riccati design is optimal for the regularised plant: on the given one
+        # it can be well above the singular problem's optimum (the LMI's)
+        c = designs["riccati"].controller
+        g_r = float((c.diagnostics or {}).get("gamma_on_given_plant", c.gamma_verified))
+        g_l = designs["lmi"].gamma
+        setup.condition["riccati_vs_lmi"] = g_r / g_l - 1.0
+        if g_r > g_l * (1.0 + 5e-3):
+            how = ("the eps-continuation" if case.riccati_eps is None else
+                   f"fixed regularisation eps = {case.riccati_eps:g}; riccati_eps=None, or "
+                   f"--riccati-continuation, solves the given plant")
+            setup.warnings.append(
+                f"riccati: its controller's norm on the design plant {g_r:.5g} is "
+                f"{g_r / g_l - 1:.1%} above the LMI optimum {g_l:.5g} ({how})")
     setup.condition["failed_designs"] = {**setup.condition.get("failed_designs", {}), **failed}
     if "constrained" in methods:
         setup.condition["delta_max"], setup.condition["rate_max"] = limits
