@@ -24,7 +24,8 @@ they should never engage). Parts:
   :mod:`casgla.gla.nonlinear`): limits never exceeded, none latched, reductions vs ROM.
 
 Usage: ``python studies/constrained_actuator/run.py [--part grid|hinge|nonlinear]
-[--grid N] [--force]`` (results in ``studies/constrained_actuator/results/``).
+[--grid N] [--model patil_wing|uav] [--force]`` (results in
+``studies/constrained_actuator/results/``, the UAV's in ``results/uav/``).
 """
 
 from __future__ import annotations
@@ -68,8 +69,14 @@ NONLINEAR_POINTS = ((0.4, 0.4), (0.7, 0.55), (0.25, 1.0), (1.0, 0.25))
 MAX_RELAX = 1
 #: Anti-windup weight (observer_antiwindup): 1, its scale-invariant default, not tuned.
 AW_WEIGHT = 1.0
-CASE = GLACase(model="patil_wing", elements_scale=0.5, amplitude_fraction=0.01,
-               n_structural=3, methods=("lmi", "constrained"))
+#: The study's plants: the clamped Patil wing (default) and the free-flying UAV of the
+#: main job (halved mesh, the paper's 1-cos gust of 14 % of U, flat design gust, K_c = 1).
+CASES = {"patil_wing": GLACase(model="patil_wing", elements_scale=0.5,
+                               amplitude_fraction=0.01, n_structural=3,
+                               methods=("lmi", "constrained")),
+         "uav": GLACase(model="uav", elements_scale=0.5, amplitude_fraction=0.14,
+                        methods=("lmi", "constrained"))}
+CASE = CASES["patil_wing"]
 T_ON = 0.5
 #: Weight scales of approach (b) [-] (factors of 2 over five decades).
 RHO_SCAN = tuple(1e-2 * 2.0 ** np.arange(17))
@@ -90,7 +97,7 @@ def _eval_plant(d, setup):
     names = list(setup.rom.output_names)
     c_root = np.zeros(P.n_states)
     c_root[:m] = np.asarray(setup.rom.C)[names.index("root_moment")]
-    c_h, d_h = hinge_plant_row(P, setup.hinge_rom, d.surface)
+    c_h, d_h = hinge_plant_row(P, setup.hinge_rom, d.surface, speed=setup.eq.speed)
     C1 = np.vstack([b.C1, c_root, c_h])
     D12 = np.vstack([b.D12, [[0.0]], d_h[None, :]])
     D11 = np.vstack([b.D11, np.zeros((2, len(P.w)))])
@@ -240,7 +247,8 @@ def _design_record(d, setup, energy):
             "gamma_unweighted": diag.get("gamma_unweighted")}
 
 
-def part_grid(setup, n_grid: int, out: Path, force: bool, resume: bool = False):
+def part_grid(setup, n_grid: int | tuple, out: Path, force: bool, resume: bool = False):
+    """The grid: ``n_grid`` points per axis, or the given fractions (a tuple)."""
     E = setup.condition["gust_energy"]
     opts = setup.design_options
     t0 = time.perf_counter()
@@ -253,7 +261,10 @@ def part_grid(setup, n_grid: int, out: Path, force: bool, resume: bool = False):
     free = _simulate(Pe, K0, setup)
     dp, rp = free.peak_delta, free.peak_rate
     aw = observer_antiwindup(K0, weight=AW_WEIGHT)
-    fr = FRACTIONS if n_grid == len(FRACTIONS) else tuple(np.linspace(0.25, 1.0, n_grid))
+    if isinstance(n_grid, tuple):
+        fr = n_grid
+    else:
+        fr = FRACTIONS if n_grid == len(FRACTIONS) else tuple(np.linspace(0.25, 1.0, n_grid))
     res = {"case": CASE, "condition": setup.condition, "rom_m": setup.rom.m,
            "gust_energy": E, "reference": {"gamma": ref.gamma, **_figures(free, open_s),
                                            "worst": _limit_checks(ref, E)},
@@ -322,7 +333,8 @@ def part_hinge(setup, out: Path, force: bool):
     opts = setup.design_options
     ref = design(setup.rom, method=LMI(), **opts)
     Pe = _eval_plant(ref, setup)
-    c, dd = hinge_plant_row(ref.plant, setup.hinge_rom, ref.surface)
+    c, dd = hinge_plant_row(ref.plant, setup.hinge_rom, ref.surface,
+                            speed=setup.eq.speed)
     worst = worst_case_peak(ref.plant, ref.controller.system, c, dd, energy=E)
     Kz = ct.ss(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)),
                inputs=list(ref.plant.y), outputs=list(ref.plant.u))
@@ -343,7 +355,8 @@ def part_hinge(setup, out: Path, force: bool):
             res["points"].append({"fraction": h, "failed": str(exc)[:300]})
             continue
         s = _simulate(Pe, d.controller.system, setup)
-        c2, d2 = hinge_plant_row(d.plant, setup.hinge_rom, d.surface)
+        c2, d2 = hinge_plant_row(d.plant, setup.hinge_rom, d.surface,
+                                 speed=setup.eq.speed)
         res["points"].append({"fraction": h, "hinge_max": h * worst,
                               **_design_record(d, setup, E), **_figures(s, open_s),
                               "worst_input": _worst_input_check(d, c2, d2, E),
@@ -426,7 +439,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", choices=("grid", "hinge", "nonlinear", "all"), default="all")
     ap.add_argument("--grid", type=int, default=len(FRACTIONS), help="points per axis (>= 2)")
-    ap.add_argument("--out", type=Path, default=OUT)
+    ap.add_argument("--fractions", nargs="+", type=float, metavar="F",
+                    help="grid: these fractions of the reference peaks on both axes instead "
+                         "of --grid")
+    ap.add_argument("--model", choices=tuple(CASES), default="patil_wing",
+                    help="plant (default patil_wing; uav: results in results/uav/)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="results folder (default results/, results/uav/ for the UAV)")
     ap.add_argument("--force", action="store_true", help="overwrite existing results")
     ap.add_argument("--points", nargs="+", metavar="F,G",
                     help="nonlinear: grid points (fractions of δ_p, δ̇_p) instead of "
@@ -436,7 +455,12 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.grid < 2:
         ap.error(f"--grid: at least 2 points per axis, got {a.grid}")
-    global NONLINEAR_POINTS
+    if a.fractions and not all(0 < f for f in a.fractions):
+        ap.error(f"--fractions: need fractions > 0, got {a.fractions}")
+    global NONLINEAR_POINTS, CASE
+    CASE = CASES[a.model]
+    if a.out is None:
+        a.out = OUT if a.model == "patil_wing" else OUT / a.model
     if a.points:
         try:
             pts = tuple(tuple(float(v) for v in q.split(",")) for q in a.points)
@@ -453,7 +477,8 @@ def main(argv=None) -> int:
     setup = _setup()
     for p in parts:
         t0 = time.perf_counter()
-        {"grid": lambda: part_grid(setup, a.grid, a.out, a.force, a.resume),
+        {"grid": lambda: part_grid(setup, tuple(a.fractions) if a.fractions else a.grid,
+                                   a.out, a.force, a.resume),
          "hinge": lambda: part_hinge(setup, a.out, a.force),
          "nonlinear": lambda: part_nonlinear(setup, a.out, a.force)}[p]()
         print(f"{p}: {time.perf_counter() - t0:.1f} s", flush=True)
