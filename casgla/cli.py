@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from casgla import __version__, cli_wing
+from casgla import __version__, _interrupt, cli_wing
 from casgla.aircraft import Aircraft, list_models, load_aircraft, model_path
 from casgla.beam import build_beam
 from casgla.beam.modal import ModalResult, modal_analysis
@@ -413,6 +413,7 @@ class _Interrupt:
 
     def _handler(self, signum, frame):
         self.fired = True
+        _interrupt.FIRED.set()
         raise KeyboardInterrupt
 
     @contextlib.contextmanager
@@ -421,6 +422,7 @@ class _Interrupt:
             yield self
             return
         old = signal.signal(signal.SIGINT, self._handler)
+        _interrupt.FIRED.clear()
         try:
             yield self
         finally:

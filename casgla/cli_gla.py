@@ -279,8 +279,11 @@ def cmd_gla(args: argparse.Namespace) -> int:
         print(f"note: {note}")
     print(f"total {run.timings['total']:.1f} s; wrote {out}/: {', '.join(names)}")
     failed = c.get("failed_designs") or {}
+    sims = c.get("failed_simulations") or {}
     if failed:
         print(f"casgla gla: error: design(s) failed: {', '.join(failed)} (the others' results "
               f"are written)", file=sys.stderr)
-        return 1
-    return 0
+    if sims:
+        print(f"casgla gla: error: simulation(s) failed: {', '.join(sims)} (the others' "
+              f"results are written)", file=sys.stderr)
+    return 1 if failed or sims else 0

@@ -294,3 +294,13 @@ def test_observer_antiwindup_gain_and_saturated_loop(designs):
         simulate_saturated(P, K0.system, GUST, antiwindup=np.ones(2), **SIM)
     with pytest.raises(ValueError, match="weight"):
         observer_antiwindup(K0.system, weight=0.0)
+
+
+@pytest.mark.parametrize("seed, factors", [(1, [(1.0, 0.5), (0.5, 0.5)]), (2, [(1.0, 0.5)])])
+def test_constrained_designs_on_the_plants_that_used_to_fail(seed, factors):
+    # plants 1 and 2 of the family: every reconstruction's loop had a pole at ≈ -1e-5 rad/s
+    # (not verifiably stable) and no design was found (docs/control.md); with the coarse
+    # first pass and the Cholesky-factor Gramian both give verified designs that meet the
+    # exact limits
+    P, K0, out = _grid_designs(seed, factors)
+    _check_grid(P, K0, out)

@@ -136,3 +136,35 @@ def test_fixed_eps_riccati_is_compared_with_the_lmi_optimum(uav_run):
     assert warned == (gap > 5e-3)
     with pytest.raises(ValueError, match="riccati_eps"):
         GLACase(model="uav", riccati_eps=0.0)
+
+
+def test_a_failed_simulation_is_reported_and_the_others_kept(uav_run, monkeypatch):
+    """An integrator failure in one closed loop (a diverging loop) loses that simulation
+    only: it is named in the warnings and in condition["failed_simulations"] (the CLI
+    exits 1); a Ctrl-C that surfaces as such a failure still stops the run."""
+    from casgla import _interrupt
+
+    setup, designs, *_ = uav_run
+    real = NonlinearLoop.run
+
+    def failing(self, t, design, **kw):
+        if design is not None:
+            raise RuntimeError("IDAS failed (gla_loop): IDA_CONV_FAIL (injected)")
+        return real(self, t, design, **kw)
+
+    monkeypatch.setattr(NonlinearLoop, "run", failing)
+    responses, mets, warns = evaluate(setup, designs, gusts=("one_minus_cosine",),
+                                      models=("rom", "nonlinear"), log=lambda *_: None)
+    key = "one_minus_cosine/nonlinear/riccati"
+    assert key in setup.condition["failed_simulations"]
+    assert any("riccati: the simulation FAILED" in w for w in warns)
+    assert ("one_minus_cosine", "nonlinear", "open") in responses
+    assert ("one_minus_cosine", "nonlinear", "riccati") not in responses
+    assert ("one_minus_cosine", "rom", "riccati") in mets
+    _interrupt.FIRED.set()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            evaluate(setup, designs, gusts=("one_minus_cosine",), models=("nonlinear",),
+                     log=lambda *_: None)
+    finally:
+        _interrupt.FIRED.clear()

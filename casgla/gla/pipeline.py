@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from casgla import _interrupt
 from casgla.aircraft import load_aircraft
 from casgla.control import LMI, ConstrainedLMI, Riccati, SynthesisError
 from casgla.gla.design import GLADesign, design
@@ -738,6 +739,7 @@ def evaluate(setup: GLASetup, designs: Mapping[str, GLADesign], *, nonlinear: bo
     responses: dict[tuple[str, str, str], GLAResponse] = {}
     mets: dict[tuple[str, str, str], GLAMetrics] = {}
     warns: list[str] = []
+    failed_sims: dict[str, str] = {}
     any_d = next(iter(designs.values()))
     order = max(d.controller.order for d in designs.values())
     for gname, (fld, tt, t_end) in setup.gusts.items():
@@ -769,12 +771,25 @@ def evaluate(setup: GLASetup, designs: Mapping[str, GLADesign], *, nonlinear: bo
                 rate_max=None if d is None else d.limits[1])))
         for mname, fn in runs:
             t3 = time.perf_counter()
-            responses[gname, mname, "open"] = derive(fn(None))
-            for meth, d in designs.items():
-                responses[gname, mname, meth] = derive(fn(d))
-                mets[gname, mname, meth] = metrics(responses[gname, mname, "open"],
-                                                   responses[gname, mname, meth],
-                                                   gamma=d.gamma)
+            for meth, d in (("open", None), *designs.items()):
+                if meth != "open" and (gname, mname, "open") not in responses:
+                    break  # no open loop to compare with
+                try:
+                    responses[gname, mname, meth] = derive(fn(d))
+                except RuntimeError as exc:
+                    if _interrupt.FIRED.is_set():
+                        raise KeyboardInterrupt from exc  # the user stopped it: stop
+                    # an integrator failure (a diverging loop, a departure) loses this one
+                    # simulation, not the run: said in the output and the JSON, exit 1
+                    msg = str(exc).split("\n")[0][:300]
+                    failed_sims[f"{gname}/{mname}/{meth}"] = msg
+                    warns.append(f"{gname} {mname} {meth}: the simulation FAILED: {msg}")
+                    log(f"  {gname} {mname} {meth}: FAILED: {msg}")
+                    continue
+                if d is not None:
+                    mets[gname, mname, meth] = metrics(responses[gname, mname, "open"],
+                                                       responses[gname, mname, meth],
+                                                       gamma=d.gamma)
             setup.times[f"{gname}_{mname}"] = time.perf_counter() - t3
             log(f"  {gname} {mname}: {setup.times[f'{gname}_{mname}']:.1f} s")
         for key, r in responses.items():
@@ -783,6 +798,7 @@ def evaluate(setup: GLASetup, designs: Mapping[str, GLADesign], *, nonlinear: bo
                 msg = _growth(r, t_end, detrend=system.family == "flight")
                 if msg and msg not in warns:
                     warns.append(f"{gname}: {msg}")
+    setup.condition["failed_simulations"] = failed_sims
     stab, swarn, snotes = _loop_stability(setup, designs)
     setup.condition["closed_loop_stability"] = stab
     warns.extend(swarn)
