@@ -422,8 +422,9 @@ class LMI:
         raise SynthesisError(f"{what}: no solver succeeded: {tried}", {"tried": tried})
 
     def _first_pass(self, sc: Scaled, cert, diag):
-        """min γ in the coordinates balancing the Riccati certificate, else the balanced
-        ones, else (a failed CLARABEL solve) with CVXOPT; returns the pass's coordinates.
+        """min γ in the coordinates balancing the Riccati certificate (with the solver,
+        then, after a failed CLARABEL solve, with CVXOPT), else in the balanced ones (the
+        same way); returns the pass's coordinates.
 
         The eliminated variables at the optimum are ``R ∝ X∞⁻¹``, ``S ∝ Y∞⁻¹``: the
         coordinates with ``TᵀX∞T = T⁻¹Y∞T⁻ᵀ`` diagonal balance them before the first
@@ -445,8 +446,14 @@ class LMI:
                 pass
         tries.append(("balanced", sc))
         errors = []
-        for solver in (None, "CVXOPT"):
-            for label, s in tries:
+        # each coordinate choice with the solver, then with CVXOPT, before the next choice:
+        # where CLARABEL fails numerically in the certificate's coordinates it tends to fail
+        # in the balanced ones too (the UAV ROM: 6 s and 7 s lost before CVXOPT solved in
+        # the certificate's coordinates in 3.6 s)
+        solvers = (None,) if self.solver == "CVXOPT" or self.fallback == "CVXOPT" \
+            else (None, "CVXOPT")
+        for label, s in tries:
+            for solver in solvers:
                 try:
                     g, R, S, info = self._elim_min(s, solver=solver)
                 except SynthesisError as exc:
@@ -458,8 +465,6 @@ class LMI:
                 if errors:
                     info["failed_first"] = errors
                 return s, g, R, S, info
-            if self.solver == "CVXOPT" or self.fallback == "CVXOPT":
-                break
         raise SynthesisError(f"lmi (min γ): {'; '.join(errors)[-400:]}", {"tried": errors})
 
     def _elim_min(self, sc: Scaled, solver: str | None = None):
