@@ -123,6 +123,10 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
     return DAEResult(t_grid, xs, zs, stats)
 
 
+#: Output samples above which :meth:`IDAS.run` integrates in pieces to report progress.
+MIN_PIECED = 1000
+
+
 def _piece(t_grid: np.ndarray) -> int | None:
     """Samples per piece of a uniform grid (None: not uniform, or too short)."""
     d = np.diff(t_grid)
@@ -282,9 +286,10 @@ class IDAS:
             progress=None) -> DAEResult:
         """Integrate from ``(x0, z0)`` (consistent) with parameters ``p``.
 
-        ``progress`` (a :class:`casgla.io.Progress`): a uniform grid is integrated in 20
-        pieces and the simulated time reached is reported after each (IDAS restarts at a
-        piece boundary; the states carry over).
+        ``progress`` (a :class:`casgla.io.Progress`): a uniform grid of more than
+        ``MIN_PIECED`` samples is integrated in 20 pieces and the simulated time reached is
+        reported after each (IDAS restarts at a piece boundary; the states carry over); a
+        shorter run reports its end only.
 
         Raises
         ------
@@ -296,7 +301,10 @@ class IDAS:
             raise ValueError("t_grid [s]: need >= 2 strictly increasing times")
         x0 = np.asarray(x0, dtype=float).ravel()
         z0 = np.asarray(z0, dtype=float).ravel()
-        m = None if progress is None else _piece(t_grid)
+        # short runs in one piece: a restart at a piece boundary can cost IDAS far more
+        # than the run (a 6-element swept wing, whose 2.5e4 rad/s mode has a damping of
+        # 1e-4 1/s: 449k steps after the first restart, 80 steps in one run of 0.2 s)
+        m = None if progress is None or t_grid.size <= MIN_PIECED else _piece(t_grid)
         if m is None:
             F = self.integrator(t_grid)
             try:
@@ -305,6 +313,9 @@ class IDAS:
                 raise RuntimeError(f"IDAS failed ({self.name}): {exc}") from exc
             xf, zf = np.asarray(out["xf"]).T, np.asarray(out["zf"]).T
             stats = dict(F.stats())
+            if progress is not None:
+                progress.update(float(t_grid[-1]), force=True)
+                progress.close()
         else:
             h = float(t_grid[1] - t_grid[0])
             xs, zs, stats = [], [], {}
