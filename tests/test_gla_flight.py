@@ -98,8 +98,11 @@ def test_rigid_body_penalty_in_the_criterion(uav_run):
     weights are kept with the design."""
     from casgla.control import Riccati
     from casgla.gla.design import design
+    from casgla.system import output_names
 
     setup, designs, *_ = uav_run
+    # the names the CLI checks before any work are those the built model has
+    assert tuple(setup.system.outputs(setup.eq)) == output_names("flight")
     opts = {k: v for k, v in setup.design_options.items()
             if k not in ("performance", "performance_weights")}
     m = Riccati()

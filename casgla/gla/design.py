@@ -181,6 +181,21 @@ def surface_index(surface: str | int, names: Sequence[str] | None, n_surfaces: i
                      f"got {surface!r}")
 
 
+def performance_weight_vector(performance: Sequence[str],
+                              weights: Sequence[float] | None) -> np.ndarray:
+    """The weights of the regulated outputs (default all 1), checked: one finite weight
+    >= 0 per output, not all 0 [m per output unit]."""
+    if weights is None:
+        return np.ones(len(performance))
+    wz = np.asarray(weights, dtype=float).ravel()
+    if wz.shape != (len(performance),) or not np.all(np.isfinite(wz)) \
+            or np.any(wz < 0) or not np.any(wz > 0):
+        raise ValueError(f"performance_weights [m per output unit]: need {len(performance)} "
+                         f"finite weights >= 0 (one per performance output "
+                         f"{tuple(performance)}), not all 0; got {weights!r}")
+    return wz
+
+
 def _row(rom: ReducedLike, name: str, what: str) -> np.ndarray:
     names = list(rom.output_names)
     if not isinstance(name, str) or name not in names:
@@ -409,15 +424,7 @@ def design(rom: ReducedLike, *, surface: str | int, Kc: float = 1.0, method: Any
     if not performance:
         raise ValueError("performance: at least one regulated output is required")
     c_perf = np.vstack([_row(rom, p, "performance") for p in performance])
-    if performance_weights is None:
-        wz = np.ones(len(performance))
-    else:
-        wz = np.asarray(performance_weights, dtype=float).ravel()
-        if wz.shape != (len(performance),) or not np.all(np.isfinite(wz)) \
-                or np.any(wz < 0) or not np.any(wz > 0):
-            raise ValueError(f"performance_weights [m per output unit]: need "
-                             f"{len(performance)} finite weights >= 0 (one per performance "
-                             f"output {performance}), not all 0; got {performance_weights!r}")
+    wz = performance_weight_vector(performance, performance_weights)
     c_perf = wz[:, None] * c_perf
     Bg = np.asarray(rom.Bg, dtype=float)
     if gust_shape is None:

@@ -28,7 +28,7 @@ import scipy.sparse as sp
 from casgla import _interrupt
 from casgla.aircraft import load_aircraft
 from casgla.control import LMI, ConstrainedLMI, Riccati, SynthesisError
-from casgla.gla.design import GLADesign, design
+from casgla.gla.design import GLADesign, design, performance_weight_vector
 from casgla.gla.linear import simulate_linear, simulate_rom
 from casgla.gla.nonlinear import NonlinearLoop
 from casgla.gla.response import GLAMetrics, GLAResponse, flight_outputs, metrics
@@ -178,14 +178,7 @@ class GLACase:
         if isinstance(self.performance, str) or not self.performance:
             raise ValueError(f"performance: a tuple of one or more output names, got "
                              f"{self.performance!r}")
-        if self.performance_weights is not None:
-            wz = np.asarray(self.performance_weights, dtype=float).ravel()
-            if wz.shape != (len(self.performance),) or not np.all(np.isfinite(wz)) \
-                    or np.any(wz < 0) or not np.any(wz > 0):
-                raise ValueError(f"performance_weights [m per output unit]: need "
-                                 f"{len(self.performance)} finite weights >= 0 (one per "
-                                 f"performance output), not all 0; got "
-                                 f"{self.performance_weights!r}")
+        performance_weight_vector(self.performance, self.performance_weights)
         if self.family not in (None, "wing", "flight"):
             raise ValueError(f"family: 'wing', 'flight' or None, got {self.family!r}")
         if not (0.0 < self.limit_fraction <= 1.0):
