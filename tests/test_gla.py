@@ -210,6 +210,73 @@ def test_limiter_releases_the_stop_when_the_command_reverses():
     assert X[1][tt > 1.2].max() < 0.0  # the rate reversed
 
 
+def _windup_run(L, t_rev=2.0, t_end=6.0):
+    """An integrating controller ``x_K' = y + L (a φ_a - u)``, ``u = x_K``, under a drive
+    ``y = 1`` that pushes the flap into its stop and reverses at ``t_rev``."""
+    import casadi as ca
+
+    from casgla.gla.nonlinear import actuator
+
+    dmax = 0.1
+    x = ca.SX.sym("x", 3)
+    t = ca.SX.sym("t")
+    y = ca.if_else(t < t_rev, 1.0, -1.0)
+    d_rate, d_acc, _, passed = actuator(x[0], x[1], x[2], dmax, 1e30, 50.0, passed=True)
+    tt = np.linspace(0.01, t_end, 600)
+    F = ca.integrator("aw", "cvodes", {"x": x, "t": t, "ode": ca.vertcat(
+        d_rate, d_acc, y + L * (passed - x[2]))}, 0.0, tt.tolist(),
+        {"abstol": 1e-10, "reltol": 1e-8})
+    return tt, np.asarray(F(x0=[0.0, 0.0, 0.0])["xf"]), dmax
+
+
+def test_antiwindup_stops_the_controller_integrating_at_the_stop():
+    """The observer anti-windup of the nonlinear loop on the limiter alone: at the stop the
+    limiter passes (almost) nothing, so the controller state settles at u = 1/L instead of
+    growing like t, and the flap leaves the stop as soon as the drive reverses. Free double
+    integrator from rest at the stop: without anti-windup u = 4 - t turns inwards at 4 s
+    and the flap reaches 0.5 δ_max at 4 + 0.3^(1/3) = 4.67 s; with it u' = -1 - L u at the
+    stop turns u inwards at 2 + ln 2 / L = 2.07 s and the flap is there at 2.74 s."""
+    L = 10.0
+    tt, plain, dmax = _windup_run(0.0)
+    _, aw, _ = _windup_run(L)
+    for X in (plain, aw):
+        assert X[0].max() <= dmax * (1 + 1e-6)
+    before = (tt > 1.5) & (tt < 2.0)
+    assert np.allclose(plain[2][before], tt[before], rtol=1e-6)  # winds up
+    # with anti-windup the controller holds u = 1/(L (1 - φ_a)), φ_a = 1 - (δ/δ_max)^8 the
+    # part the limiter still passes (the flap creeps into its stop: 0.98 δ_max here): a
+    # quasi-steady state as the push ends (x_K' ~ 5e-3 1/s against terms of 1): 1 %
+    end = (tt > 1.9) & (tt < 2.0)
+    assert np.allclose(aw[2][end], 1.0 / (L * (aw[0][end] / dmax) ** 8), rtol=1e-2)
+    assert aw[2][before].max() < 0.15 < 1.5 < plain[2][before].min()
+
+    def leaves(X):
+        return tt[np.flatnonzero((tt > 2.0) & (X[0] < 0.5 * dmax))[0]]
+
+    # 0.05 s: the output grid (0.01 s) and the flap starting just inside its stop
+    assert leaves(aw) == pytest.approx(2.0 + np.log(2.0) / L + 0.3 ** (1 / 3), abs=0.05)
+    assert leaves(plain) == pytest.approx(4.0 + 0.3 ** (1 / 3), abs=0.05)
+
+
+def test_nonlinear_antiwindup_is_inert_without_limits(wing, loop):
+    """With no limit the limiter passes the command unchanged (a φ_a = u exactly), so the
+    anti-windup term is zero: the response is the plain loop's (1e-9 of the peak is far
+    below the integration tolerance, rtol 1e-6, that any real effect would exceed)."""
+    from casgla.control import observer_antiwindup
+
+    _, _, _, _, _, d = wing
+    t, f, nl = loop
+    L = observer_antiwindup(d.controller.system, weight=1e3)
+    a = nl.run(t, d, gust=f, hinge=False)
+    b = nl.run(t, d, gust=f, hinge=False, antiwindup=L)
+    peak = np.max(np.abs(a.tip_z))
+    assert np.max(np.abs(a.tip_z - b.tip_z)) <= 1e-9 * peak
+    with pytest.raises(ValueError, match="antiwindup"):
+        nl.run(t, d, gust=f, antiwindup=L[:-1])
+    with pytest.raises(ValueError, match="antiwindup"):
+        nl.run(t, None, gust=f, antiwindup=L)
+
+
 def test_flap_leaves_its_limit_and_the_loop_returns_to_trim(wing, loop):
     """The issue's case: limits at half the unconstrained peaks, 12 s. With the old limiter
     the flap sat at -delta_max from 3.5 s to the end and the tip drifted to -5.3 cm. Now the

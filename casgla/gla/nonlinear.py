@@ -24,11 +24,14 @@ acceleration is never limited: the flap leaves the stop as soon as the command r
 about 70 % of a limit the limiter changes the command by less than 6 %. The wing sees the
 actual flap angle, rate and acceleration (``φ_δ``'s own derivative neglected).
 
-The DAE is built once per model, equilibrium, controller order and gust kind: the gust,
-the controller matrices, the limits and the equilibrium are IDAS parameters, so
-:meth:`NonlinearLoop.run` simulates any controller of order <= ``order``, any gust of its
-kind, or the open loop, without rebuilding; the Jacobian is the model's assembled sparse
-one (:func:`casgla.dae.wrapped_dae`).
+**Anti-windup** (optional, :meth:`NonlinearLoop.run` ``antiwindup=L``, e.g.
+:func:`casgla.control.observer_antiwindup`): ``x_K' = A_K x_K + B_K y + L (a φ_a - u)``, the
+controller observes the command the limiter passes on (stop damping excluded); with no
+limit engaged ``a φ_a = u`` exactly and the loop is the plain one. A fast observer (the
+default weight of :func:`~casgla.control.observer_antiwindup` can put its poles at 1e6-1e7
+1/s) can excite the beam's shear/rotary-inertia modes (3e6 rad/s on the coarse Patil wing,
+from its assumed GA and I2, I3), which IDAS then resolves step by step: such a run does
+not finish. A larger weight (a slower observer) avoids it.
 """
 
 from __future__ import annotations
@@ -63,8 +66,9 @@ def _limit(name: str, value: float | None, unit: str) -> float | None:
     return v
 
 
-def actuator(delta, rate, u, delta_max, rate_max, k_stop):
-    """Limited flap dynamics (CasADi): ``(δ', δ̇', φ_δ)`` of the module docstring."""
+def actuator(delta, rate, u, delta_max, rate_max, k_stop, *, passed=False):
+    """Limited flap dynamics (CasADi): ``(δ', δ̇', φ_δ)`` of the module docstring, and with
+    ``passed`` also the command the limiter passes on, ``a φ_a``."""
 
     def shape(v, vmax, push):
         # 1 when moving inwards, 1 - (|v|/vmax)^N when pushing outwards: continuous
@@ -79,7 +83,8 @@ def actuator(delta, rate, u, delta_max, rate_max, k_stop):
     # the stop's damping acts only next to the stop (|r|^(4N): 3 % at 90 %, 19 % at 95 %)
     r = ca.fmin(ca.fabs(delta) / delta_max, 1.0)
     psi = ca.if_else(delta * rate > 0, r ** (4 * LIMIT_ORDER), 0.0)
-    return rate * phi_d, a * phi_a - psi * k_stop * rate, phi_d
+    out = (rate * phi_d, a * phi_a - psi * k_stop * rate, phi_d)
+    return (*out, a * phi_a) if passed else out
 
 
 class NonlinearLoop:
@@ -141,7 +146,7 @@ class NonlinearLoop:
         x, xa, xk = X[:lay.n_x], X[lay.n_x:lay.n_x + 2], X[lay.n_x + 2:]
         # parameters: par, u_eq, controller (Ak, Bk, Ck, Dk), limits, k_stop, y_eq, gust
         sizes = {"par": lay.n_par, "u0": lay.n_u, "Ak": k * k, "Bk": k, "Ck": k, "Dk": 1,
-                 "lim": 2, "k_stop": 1, "y0": 1}
+                 "lim": 2, "k_stop": 1, "y0": 1, "Lk": k}
         if gust == "one_minus_cosine":
             sizes["gust"] = 5  # amplitude, gradient H, t0, U, x_ref
         elif gust == "record":
@@ -183,13 +188,16 @@ class NonlinearLoop:
         y = outs[measurement].function(x, P["par"]) - P["y0"]
         Ak = ca.reshape(P["Ak"], k, k)
         u_cmd = (ca.dot(P["Ck"], xk) if k else 0.0) + P["Dk"] * y
-        d_rate, d_acc, phi_d = actuator(xa[0], xa[1], u_cmd, P["lim"][0], P["lim"][1],
-                                        P["k_stop"])
+        d_rate, d_acc, phi_d, a_passed = actuator(xa[0], xa[1], u_cmd, P["lim"][0],
+                                                  P["lim"][1], P["k_stop"], passed=True)
         sel = np.zeros((lay.n_u, 3))
         for j in range(3):
             sel[j * nsurf + surface, j] = 1.0
         u_f = P["u0"] + ca.mtimes(ca.DM(sel), ca.vertcat(xa[0], d_rate, d_acc * phi_d))
-        xk_dot = (ca.mtimes(Ak, xk) + P["Bk"] * y) if k else ca.MX(0, 1)
+        # anti-windup: the controller observes the command the limiter passes on (L = 0,
+        # the default, is the plain loop)
+        xk_dot = (ca.mtimes(Ak, xk) + P["Bk"] * y + P["Lk"] * (a_passed - u_cmd)) if k \
+            else ca.MX(0, 1)
         dae = wrapped_dae(asm, t=t, X=X, z=z, p=p, x=x, u=u_f, wg=wg, par=P["par"],
                           extra_ode=ca.vertcat(d_rate, d_acc, xk_dot), name="gla_loop")
         self._idas = IDAS(dae, rtol=rtol, atol=atol, max_step=max_step, name="gla_loop")
@@ -234,9 +242,10 @@ class NonlinearLoop:
 
     def _params(self, design: GLADesign | None, gust: GustField | None,
                 delta_max: float | None, rate_max: float | None,
-                k_stop: float | None) -> np.ndarray:
+                k_stop: float | None, antiwindup=None) -> np.ndarray:
         k = self.order
         Ap, Bp, Cp, Dp = np.zeros((k, k)), np.zeros(k), np.zeros(k), 0.0
+        Lp = np.zeros(k)
         if design is not None:
             if design.measurement != self.measurement:
                 raise ValueError(f"design: measures {design.measurement!r}, the loop was "
@@ -249,6 +258,14 @@ class NonlinearLoop:
             if kk > k:
                 raise ValueError(f"design: controller order {kk} > the loop's order {k}")
             Ap[:kk, :kk], Bp[:kk], Cp[:kk], Dp = Ak, Bk[:, 0], Ck[0], float(Dk[0, 0])
+            if antiwindup is not None:
+                L = np.asarray(antiwindup, dtype=float).ravel()
+                if L.size != kk or not np.all(np.isfinite(L)):
+                    raise ValueError(f"antiwindup: need {kk} finite gains (one per "
+                                     f"controller state), got {L.size}")
+                Lp[:kk] = L
+        elif antiwindup is not None:
+            raise ValueError("antiwindup: needs a controller (design is None)")
         big = 1e30  # an inactive limit
         dm, rm = (big if v is None else v for v in (delta_max, rate_max))
         if k_stop is None:
@@ -259,13 +276,19 @@ class NonlinearLoop:
         eq = self.eq
         y0 = self.outputs[self.measurement].value(eq.x, eq.par)
         return np.concatenate([eq.par, eq.u, Ap.ravel(order="F"), Bp, Cp, [Dp], [dm, rm],
-                               [float(k_stop)], [y0], self._gust_params(gust)])
+                               [float(k_stop)], [y0], Lp,
+                               self._gust_params(gust)])
 
     def run(self, t: np.ndarray, design: GLADesign | None, *, gust: GustField | None = None,
             delta_max: float | None = None, rate_max: float | None = None,
-            k_stop: float | None = None, hinge: bool = True) -> GLAResponse:
+            k_stop: float | None = None, hinge: bool = True,
+            antiwindup=None) -> GLAResponse:
         """Simulate on the grid ``t`` [s] with ``design`` (None: open loop), the gust (of the
         loop's kind; None: no gust) and optional flap limits [rad, rad/s].
+
+        ``antiwindup``: gains ``L`` (shape ``(n_K,)``, e.g.
+        :func:`casgla.control.observer_antiwindup`) of the observer anti-windup of the
+        module docstring (None: none).
 
         ``hinge``: add ``outputs["hinge_moment"]``, the driven surface's hinge-moment
         increment [N m] (one consistent-acceleration solve per output sample:
@@ -283,7 +306,7 @@ class NonlinearLoop:
         t = np.asarray(t, dtype=float)
         if t.ndim != 1 or t.size < 2 or np.any(np.diff(t) <= 0):
             raise ValueError("t [s]: need >= 2 strictly increasing times")
-        p = self._params(design, gust, delta_max, rate_max, k_stop)
+        p = self._params(design, gust, delta_max, rate_max, k_stop, antiwindup)
         lay = self.system.assembled.layout
         X0 = np.concatenate([self.eq.x, np.zeros(2 + self.order)])
         wg0 = (np.zeros(lay.n_strips) if gust is None
