@@ -43,6 +43,7 @@ from casgla.kernels import (
     N_AERO,
     Kernel,
     body_kernel,
+    compile_kernels,
     element_kernel,
     lumped_kernel,
     strip_kernel,
@@ -405,6 +406,9 @@ def assemble(aircraft: Aircraft, *, free: bool, profile_drag: bool = True,
     Vext = ca.vertcat(V, ca.DM(b.consts))
     data_vec = np.concatenate(data) if data else np.zeros(0)
     Pext = ca.vertcat(par, ca.DM(data_vec))
+
+    if use_c:
+        compile_kernels([pt.kernel for pt in parts])  # first build: compilers in parallel
 
     def build(use: bool, with_jac: bool = True):
         r_terms = [ca.mtimes(_dm(Lmat), V)]

@@ -46,6 +46,7 @@ import os
 import tempfile
 import warnings
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from functools import cache, cached_property
 from pathlib import Path
 
@@ -63,8 +64,8 @@ from casgla.beam.codegen import (
 from casgla.beam.element import N_PROP, kinematics, kinetic, node_functions, node_quaternion, unpack
 from casgla.beam.rotations import quat_normalised, quat_rate, rotmat_from_quat, spatial_rate
 
-__all__ = ["Kernel", "LIFT_AXES", "N_AERO", "N_STRIP", "body_kernel", "element_kernel",
-           "kernel_cache_dir", "lumped_kernel", "strip_kernel", "thrust_kernel"]
+__all__ = ["Kernel", "LIFT_AXES", "N_AERO", "N_STRIP", "body_kernel", "compile_kernels",
+           "element_kernel", "kernel_cache_dir", "lumped_kernel", "strip_kernel", "thrust_kernel"]
 
 N_AERO = 4  # aerodynamic states per strip: 2 Wagner + 2 Kuessner
 N_STRIP = 3 + 7 + 3  # aft (3), b, a, c_h, has_flap, cl_alpha, cm0, cd0, normal (3)
@@ -239,25 +240,68 @@ def _atomic_write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _compiled(k: Kernel) -> dict[str, Path]:
-    """Shared libraries of a kernel's value, Jacobian (and aux) functions, compiled into
-    its cache folder if missing (each in a private folder, renamed into place)."""
+def _libraries(k: Kernel) -> tuple[dict[str, Path], list[tuple[str, Callable, Path]]]:
+    """A kernel's library paths by tag and the ``(tag, function, path)`` still missing."""
     folder = k.cache_folder()
     want = {"r": lambda: k.value, "j": lambda: k.jacobian}
     if k.aux_names:
         want["aux"] = lambda: k.aux
-    out = {}
-    todo = []
-    for tag, fun in want.items():
-        target = folder / f"{k.name}_{tag}.so"
-        out[tag] = target
-        if not target.is_file():
-            todo.append((tag, fun, target))
+    out = {tag: folder / f"{k.name}_{tag}.so" for tag in want}
+    todo = [(tag, fun, out[tag]) for tag, fun in want.items() if not out[tag].is_file()]
     if todo:
         k._meta  # noqa: B018  (write the Jacobian pattern next to the libraries)
-        for _tag, fun, target in todo:
-            compile_function(fun(), target)
+    return out, todo
+
+
+def _compiled(k: Kernel) -> dict[str, Path]:
+    """Shared libraries of a kernel's value, Jacobian (and aux) functions, compiled into
+    its cache folder if missing (each in a private folder, renamed into place)."""
+    out, todo = _libraries(k)
+    for _tag, fun, target in todo:
+        compile_function(fun(), target)
     return out
+
+
+def _workers() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on every platform
+        return os.cpu_count() or 1
+
+
+def compile_kernels(kernels, *, workers: int | None = None) -> None:
+    """Compile the missing libraries of several kernels concurrently, into the kernel
+    cache. A first build is the C compiler's time: on n cores it takes about the longest
+    library (the element Jacobian) instead of the sum. Failures are left to
+    :meth:`Kernel.functions`, which reports them and falls back to the CasADi VM.
+
+    Parameters
+    ----------
+    kernels : iterable of Kernel
+    workers : int, optional
+        Compiler processes at once (default: ``$CASGLA_BUILD_WORKERS`` if set, else the
+        cores this process may use).
+    """
+    todo = [item for k in dict.fromkeys(kernels) for item in _libraries(k)[1]]
+    if len(todo) < 2:
+        return
+    todo.sort(key=lambda item: item[0] != "j")  # the long Jacobian compiles first
+    if workers is None:
+        env = os.environ.get("CASGLA_BUILD_WORKERS")
+        try:
+            workers = int(env) if env else _workers()
+        except ValueError:
+            raise ValueError(f"CASGLA_BUILD_WORKERS: an integer >= 1, got {env!r}") from None
+    if workers < 1:
+        raise ValueError(f"workers: compiler processes, an integer >= 1, got {workers!r}")
+    n = min(len(todo), workers)
+    with ThreadPoolExecutor(n) as ex:
+        futures = [ex.submit(compile_function, fun(), target) for _, fun, target in todo]
+        for fut in futures:
+            try:
+                fut.result()
+            except CodegenError:
+                pass  # Kernel.functions tries again and warns
 
 
 def _body_blocks(free: bool, b: dict[str, ca.SX], g):

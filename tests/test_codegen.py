@@ -180,3 +180,25 @@ def test_cache_dir_from_environment(monkeypatch, tmp_path):
     assert default_cache_dir() == tmp_path / "c"
     monkeypatch.delenv("CASGLA_CACHE")
     assert default_cache_dir().parts[-2:] == (".cache", "casgla")
+
+
+@needs_cc
+def test_kernels_compile_concurrently_into_the_cache(monkeypatch, tmp_path):
+    """A first build compiles the kernels' libraries in parallel (casgla.kernels.
+    compile_kernels); each library must load and equal the VM, as one compiled alone."""
+    from casgla.kernels import body_kernel, compile_kernels, thrust_kernel
+
+    monkeypatch.setenv("CASGLA_CACHE", str(tmp_path))
+    ks = [thrust_kernel(), body_kernel()]
+    compile_kernels(ks, workers=2)
+    rng = np.random.default_rng(3)
+    for k in ks:
+        libs = sorted(p.name for p in k.cache_folder().glob("*.so"))
+        assert libs == sorted(f"{k.name}_{t}.so" for t in ("j", "r"))
+        fv, fj, _, is_c = k.functions(True)
+        assert is_c
+        v, p = rng.standard_normal(k.value.size1_in(0)), rng.standard_normal(
+            k.value.size1_in(1))
+        assert rel_err(fv(v, p), k.value(v, p)) < RTOL
+        for a, b in zip(fj(v, p), k.jacobian(v, p), strict=True):
+            assert rel_err(a, b) < RTOL

@@ -23,6 +23,7 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import threading
 import time
 import warnings
 from collections.abc import Sequence
@@ -109,10 +110,16 @@ def _c_source(fun: ca.Function) -> str:
         return Path(_generate(fun, Path(tmp))).read_text()
 
 
+#: Code generation runs one at a time (CasADi objects are not shared across threads);
+#: the compiler processes of concurrent builds run in parallel.
+_GENERATE_LOCK = threading.Lock()
+
+
 def _generate(fun: ca.Function, folder: Path) -> str:
-    cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False})
-    cg.add(fun)
-    return cg.generate(str(folder) + os.sep)
+    with _GENERATE_LOCK:
+        cg = ca.CodeGenerator(f"{fun.name()}.c", {"with_header": False})
+        cg.add(fun)
+        return cg.generate(str(folder) + os.sep)
 
 
 def build_library(fun: ca.Function, *, cache_dir: str | Path | None = None,
