@@ -88,7 +88,7 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
     if t is not None:
         dae["t"] = t
     opts = {"abstol": atol, "reltol": rtol, "linear_solver": linear_solver,
-            "max_num_steps": 1_000_000, "calc_ic": calc_ic,
+            "max_num_steps": MAX_STEPS_PER_OUTPUT, "calc_ic": calc_ic,
             # accelerations are algebraic: keep them out of the local error test (their
             # scale is set by stiff axial/shear modes and would stall the step size)
             "suppress_algebraic": True,
@@ -107,7 +107,7 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
         try:
             out = F(x0=x0, z0=z0, p=p_val)
         except RuntimeError as exc:
-            raise RuntimeError(f"IDAS failed: {exc}") from exc
+            raise RuntimeError(f"IDAS failed: {exc}{_diagnosis(exc)}") from exc
         xf = np.asarray(out["xf"]).T
         zf = np.asarray(out["zf"]).T
         stats = dict(F.stats())
@@ -172,8 +172,15 @@ def _pieces(dae: dict, t_grid: np.ndarray, m: int, x0, z0, p_val, opts, progress
 # --------------------------------------------------------------------------------------
 # DAEs built on an assembled model, with an explicit sparse Jacobian
 # --------------------------------------------------------------------------------------
+#: Most IDAS steps between two output times. A healthy run takes a few to a few hundred;
+#: when the step collapses (a stiff, nearly undamped mode resolved step by step, e.g. the
+#: beam's axial/shear modes after an abrupt input, at steps of ~1e-8 s) the run fails with
+#: a diagnosis within seconds instead of crawling for hours.
+MAX_STEPS_PER_OUTPUT = 50_000
+
 #: IDAS options shared by every integrator of the project (see :func:`integrate_dae`).
-IDAS_OPTIONS = {"linear_solver": "csparse", "max_num_steps": 1_000_000, "calc_ic": False,
+IDAS_OPTIONS = {"linear_solver": "csparse", "max_num_steps": MAX_STEPS_PER_OUTPUT,
+                "calc_ic": False,
                 # accelerations are algebraic: keep them out of the local error test (their
                 # scale is set by stiff axial/shear modes and would stall the step size)
                 "suppress_algebraic": True,
@@ -185,6 +192,14 @@ IDAS_OPTIONS = {"linear_solver": "csparse", "max_num_steps": 1_000_000, "calc_ic
                 # CasADi's default of 64 directions per sweep it was evaluated 9 times on the
                 # UAV: 158 ms instead of 18 ms)
                 "common_options": {"helper_options": {"max_num_dir": 1 << 20}}}
+
+
+def _diagnosis(exc: Exception) -> str:
+    if "TOO_MUCH_WORK" not in str(exc):
+        return ""
+    return (f" [more than {MAX_STEPS_PER_OUTPUT} steps between two output times: the step "
+            f"size collapsed, usually a stiff, nearly undamped mode (the beam's axial/shear "
+            f"modes) excited by an abrupt input and resolved step by step]")
 
 
 def wrapped_dae(inner, *, t: ca.MX, X: ca.MX, z: ca.MX, p: ca.MX, x, u, wg, par,
@@ -310,7 +325,8 @@ class IDAS:
             try:
                 out = F(x0=x0, z0=z0, p=p)
             except RuntimeError as exc:
-                raise RuntimeError(f"IDAS failed ({self.name}): {exc}") from exc
+                raise RuntimeError(f"IDAS failed ({self.name}): {exc}{_diagnosis(exc)}") \
+                    from exc
             xf, zf = np.asarray(out["xf"]).T, np.asarray(out["zf"]).T
             stats = dict(F.stats())
             if progress is not None:
@@ -327,7 +343,7 @@ class IDAS:
                     out = F(x0=x, z0=z, p=np.concatenate([np.ravel(p), [t_grid[a]]]))
                 except RuntimeError as exc:
                     raise RuntimeError(f"IDAS failed ({self.name}) after t = {t_grid[a]:.6g} "
-                                       f"s: {exc}") from exc
+                                       f"s: {exc}{_diagnosis(exc)}") from exc
                 xs.append(np.asarray(out["xf"]).T)
                 zs.append(np.asarray(out["zf"]).T)
                 x, z = xs[-1][-1], zs[-1][-1]

@@ -250,3 +250,29 @@ def test_integration_in_pieces_matches_one_run():
     ref = solve_ivp(lambda tt, y: [y[1], np.sin(3 * tt) - 2 * zeta * w * y[1] - w**2 * y[0]],
                     (0.0, 6.0), [0.0, 0.0], t_eval=grid, rtol=1e-11, atol=1e-13)
     assert np.abs(one.x - ref.y.T).max() < 1e-6
+
+
+def test_collapsed_step_fails_fast_with_a_diagnosis():
+    """An undamped 1e4 rad/s oscillator kicked by a kink in its forcing (like a beam's
+    axial mode after an abrupt input): IDAS must resolve it step by step, ~1e5 steps per
+    output interval of 1 s. The run must stop at MAX_STEPS_PER_OUTPUT with a message that
+    says why, not crawl."""
+    import time
+
+    import casadi as ca
+
+    from casgla.dae import MAX_STEPS_PER_OUTPUT, integrate_dae
+
+    w = 1e4
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", 2)
+    z = ca.SX.sym("z", 1)
+    # forced by a ramp from 0.5 s: the kink leaves a free oscillation of 1e-7 (> atol)
+    ramp = w**2 * 1e-3 * ca.fmax(0.0, t - 0.5)
+    t0 = time.perf_counter()
+    with pytest.raises(RuntimeError, match="step size collapsed"):
+        integrate_dae(x, z, ca.SX.sym("p", 0), ca.vertcat(x[1], z[0]),
+                      z[0] + w**2 * x[0] - ramp, np.array([0.0, 1.0, 2.0]), np.zeros(2),
+                      np.zeros(1), np.zeros(0), rtol=1e-6, atol=1e-9, t=t)
+    # the budget, not the clock, stops it: well under a minute on any machine
+    assert MAX_STEPS_PER_OUTPUT <= 100_000 and time.perf_counter() - t0 < 60.0
