@@ -175,7 +175,7 @@ def _pieces(dae: dict, t_grid: np.ndarray, m: int, x0, z0, p_val, opts, progress
 #: Most IDAS steps between two output times. A healthy run takes a few to a few hundred;
 #: when the step collapses (a stiff, nearly undamped mode resolved step by step, e.g. the
 #: beam's axial/shear modes after an abrupt input, at steps of ~1e-8 s) the run fails with
-#: a diagnosis within seconds instead of crawling for hours.
+#: a diagnosis after this many steps instead of crawling for hours.
 MAX_STEPS_PER_OUTPUT = 50_000
 
 #: IDAS options shared by every integrator of the project (see :func:`integrate_dae`).

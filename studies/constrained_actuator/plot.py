@@ -122,25 +122,113 @@ def table(grid: dict) -> str:
     return "\n".join(lines)
 
 
+def summary(grid: dict) -> str:
+    """The grid's findings as numbers (the README quotes them): bound slack and the worst-
+    input check of (a), who wins on the tip peak and RMS, what the anti-windup changes,
+    where (b) exists and whether its worst case meets the limits, where (c) rides a stop."""
+    pts = grid["points"]
+    out = []
+    a = [p["lmi_e2p"] for p in pts if "gamma" in p.get("lmi_e2p", {})]
+    gam = [r["gamma"] for r in a]
+    out.append(f"(a) solved at {len(a)} of {len(pts)} points; gamma {min(gam):.3f}-"
+               f"{max(gam):.3f} (reference {grid['reference']['gamma']:.4f})")
+    act = [lim for r in a for lim in r["limits"] if lim["active"]]
+    sl = [lim["slack"] for lim in act]
+    met = all(lim["worst_peak"] <= lim["limit"] * (1 + 1e-9) for r in a for lim in r["limits"])
+    out.append(f"(a) active bounds {len(act)}: slack {100 * min(sl):.1f}-{100 * max(sl):.1f} "
+               f"%, {sum(x > 0.1 for x in sl)} above 10 %; bounds met: {met}")
+    ratios = [w["simulated_peak"] / w["gramian_peak"] for r in a
+              for w in r["worst_input"].values()]
+    out.append(f"(a) worst-input simulation / Gramian peak: {min(ratios):.3f}-{max(ratios):.3f} "
+               f"over {len(ratios)} checks; limiter engaged (limited_fraction > 0) at "
+               f"{sum(r['limited_fraction'] > 0 for r in a)} points")
+    names = [k for k, *_ in APPROACHES]
+    for key in ("tip_peak_reduction", "tip_rms_reduction"):
+        wins = dict.fromkeys(names, 0)
+        for p in pts:
+            vals = {k: p[k][key] for k in names if key in p.get(k, {})}
+            wins[max(vals, key=vals.get)] += 1
+        out.append(f"best {key}: " + ", ".join(f"{k} {v}" for k, v in wins.items())
+                   + f" ((c) with or without anti-windup: "
+                   f"{wins['saturated'] + wins['saturated_aw']})")
+    d = [(p["f"], p["g"], 100 * (p["saturated_aw"]["tip_rms_reduction"]
+                                  - p["saturated"]["tip_rms_reduction"])) for p in pts]
+    up = [x for x in d if x[2] > 1]
+    down = [x for x in d if x[2] < -1]
+    out.append(f"anti-windup on the RMS reduction: +{min(x[2] for x in up):.1f} to "
+               f"+{max(x[2] for x in up):.1f} points at {len(up)} points "
+               f"{[x[:2] for x in up]}; < 1 point at {len(d) - len(up) - len(down)}; "
+               f"costs at {len(down)} {[(x[0], x[1], round(x[2], 1)) for x in down]}"
+               if up else "anti-windup: no gain above 1 point")
+    b = [p for p in pts if "gamma" in p.get("weighted", {})]
+    beats = sum(p["weighted"]["tip_peak_reduction"] > p["lmi_e2p"]["tip_peak_reduction"]
+                for p in b if "gamma" in p.get("lmi_e2p", {}))
+    exceed = [max(p["weighted"]["worst"]["delta"] / p["delta_max"],
+                  p["weighted"]["worst"]["delta_dot"] / p["rate_max"]) for p in b]
+    out.append(f"(b) meets the limits at {len(b)} points, beats (a) on the peak at {beats}; "
+               f"its worst case exceeds a limit at {sum(x > 1 for x in exceed)} "
+               f"(up to {max(exceed):.1f}x)" if b else "(b) meets the limits nowhere")
+    lock = [(p["f"], p["g"], round(p["saturated"]["limited_fraction"], 2),
+             round(100 * p["saturated"]["tip_rms_reduction"], 1)) for p in pts
+            if p["saturated"]["tip_rms_reduction"] < 0]
+    out.append(f"(c) loses the RMS (reduction < 0) at {len(lock)} points "
+               f"(f, g, limited fraction, RMS %): {lock}")
+    return "\n".join(out)
+
+
+def nonlinear_table(res: dict) -> str:
+    """Markdown table of the nonlinear points (``nonlinear.json``): per point and approach,
+    tip peak / RMS reduction [%] on the nonlinear model (the ROM's in brackets), the root
+    peak reduction, the flap and rate peaks over their limits, the hinge peak and the flap
+    left at the end."""
+    lines = ["| (f, g) | approach | tip peak red. % NL (ROM) | tip RMS red. % NL (ROM) | "
+             "root peak red. % NL | max\\|δ\\|/δ_max | max\\|δ̇\\|/δ̇_max | hinge peak N·m | "
+             "\\|δ(end)\\|/δ_max |", "|" + "---|" * 9]
+    labels = {k: lab.split(" ", 1)[0] + " " + k for k, lab, *_ in APPROACHES}
+    for p in res["points"]:
+        for k, *_ in APPROACHES:
+            r = p.get(k)
+            if r is None:
+                continue
+            if "failed" in r:
+                lines.append(f"| ({p['f']}, {p['g']}) | {labels[k]} | failed: IDAS "
+                             f"({r['wall_s']:.0f} s) |" + " |" * 7)
+                continue
+            lines.append(
+                f"| ({p['f']}, {p['g']}) | {labels[k]} | "
+                f"{100 * r['tip_peak_reduction']:.1f} ({100 * r['rom']['tip_peak_reduction']:.1f})"
+                f" | {100 * r['tip_rms_reduction']:.1f} ({100 * r['rom']['tip_rms_reduction']:.1f})"
+                f" | {100 * r['root_peak_reduction']:.1f} | {r['delta_peak'] / p['delta_max']:.3f}"
+                f" | {r['rate_peak'] / p['rate_max']:.3f} | {r['hinge_peak']:.4f} | "
+                f"{r['delta_final'] / p['delta_max']:.2f} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", type=Path, default=HERE / "results")
-    ap.add_argument("--table", action="store_true", help="print the grid as a markdown table")
+    ap.add_argument("--table", action="store_true",
+                    help="print the grid and the nonlinear points as markdown tables")
     a = ap.parse_args(argv)
     done = []
     if (a.results / "grid.json").exists():
         grid = json.loads((a.results / "grid.json").read_text())
         if a.table:
             print(table(grid))
+            print(summary(grid))
         done += [plot_fronts(grid, a.results / "fronts.png"),
                  plot_gamma(grid, a.results / "gamma_cost.png")]
+    tabled = a.table and (a.results / "nonlinear.json").exists()
+    if tabled:
+        print(nonlinear_table(json.loads((a.results / "nonlinear.json").read_text())))
     if (a.results / "hinge.json").exists():
         done.append(plot_hinge(json.loads((a.results / "hinge.json").read_text()),
                                a.results / "hinge.png"))
-    if not done:
+    if not done and not tabled:
         print(f"no results in {a.results}", file=sys.stderr)
         return 1
-    print("wrote " + ", ".join(str(p) for p in done))
+    if done:
+        print("wrote " + ", ".join(str(p) for p in done))
     return 0
 
 

@@ -21,10 +21,12 @@ they should never engage). Parts:
   worst-input check of the energy-to-peak bound;
 * ``hinge``: hinge-moment limits (``ConstrainedLMI`` with the hinge bound alone);
 * ``nonlinear``: selected grid points on the full nonlinear model (IDAS, the limiter of
-  :mod:`casgla.gla.nonlinear`): limits never exceeded, none latched, reductions vs ROM.
+  :mod:`casgla.gla.nonlinear`, the same anti-windup gain for ``saturated_aw``): limits
+  never exceeded, none latched, reductions vs ROM; a run that fails is recorded.
 
 Usage: ``python studies/constrained_actuator/run.py [--part grid|hinge|nonlinear]
-[--grid N] [--model patil_wing|uav] [--force]`` (results in
+[--grid N | --fractions F ...] [--model patil_wing|uav] [--points F,G ...] [--skip NAME ...]
+[--force]`` (results in
 ``studies/constrained_actuator/results/``, the UAV's in ``results/uav/``).
 """
 
@@ -67,6 +69,8 @@ NONLINEAR_POINTS = ((0.4, 0.4), (0.7, 0.55), (0.25, 1.0), (1.0, 0.25))
 #: Relaxation steps of ConstrainedLMI (its default is 3; 1 halves the design time on the
 #: shared machine, at the price of more slack: each point's slack is reported).
 MAX_RELAX = 1
+#: Approaches the nonlinear part leaves out (``--skip``).
+SKIP: frozenset = frozenset()
 #: Anti-windup weight (observer_antiwindup): 1, its scale-invariant default, not tuned.
 AW_WEIGHT = 1.0
 #: The study's plants: the clamped Patil wing (default) and the free-flying UAV of the
@@ -377,7 +381,8 @@ def part_nonlinear(setup, out: Path, force: bool):
     free = _simulate(Pe, ref.controller.system, setup)
     dp, rp = free.peak_delta, free.peak_rate
     fld, tt, _ = setup.gusts["one_minus_cosine"]
-    res = {"points": []}
+    aw = observer_antiwindup(ref.controller.system, weight=AW_WEIGHT)
+    res = {"points": [], "aw_weight": AW_WEIGHT}
     designs = {}
     for f, g in NONLINEAR_POINTS:
         dm, rm = f * dp, g * rp
@@ -411,16 +416,28 @@ def part_nonlinear(setup, out: Path, force: bool):
     for (f, g), dd in designs.items():
         dm, rm = f * dp, g * rp
         pt = {"f": f, "g": g, "delta_max": dm, "rate_max": rm}
-        for name, d in dd.items():
+        runs = [(name, d, None) for name, d in dd.items()]
+        # (c) with the anti-windup of the grid's ROM runs, now in the nonlinear loop
+        runs.append(("saturated_aw", ref, aw))
+        runs = [r for r in runs if r[0] not in SKIP]
+        for name, d, L in runs:
             t2 = time.perf_counter()
-            r = loop.run(tt, d, gust=fld, delta_max=dm, rate_max=rm)
+            try:
+                r = loop.run(tt, d, gust=fld, delta_max=dm, rate_max=rm, antiwindup=L)
+            except RuntimeError as exc:
+                # kept in the results: e.g. the fast anti-windup observer can make the
+                # step collapse (casgla.dae.MAX_STEPS_PER_OUTPUT)
+                pt[name] = {"failed": str(exc)[:600], "wall_s": time.perf_counter() - t2}
+                print(f"  ({f}, {g}) {name}: FAILED after {pt[name]['wall_s']:.1f} s: "
+                      f"{str(exc)[-300:]}", flush=True)
+                continue
             fg = figs(r)
             # latched: the flap still at a limit (or its rate) once the gust has passed
             fg["exceeds"] = bool(fg["delta_peak"] > dm * (1 + 1e-3)
                                  or fg["rate_peak"] > rm * (1 + 1e-3))
             fg["latched"] = bool(fg["delta_final"] > 0.5 * dm or fg["rate_final"] > 0.5 * rm)
             fg["wall_s"] = time.perf_counter() - t2
-            rs = _simulate(Pe, d.controller.system, setup, delta_max=dm, rate_max=rm)
+            rs = _simulate(Pe, d.controller.system, setup, delta_max=dm, rate_max=rm, aw=L)
             fg["rom"] = _figures(rs, _simulate(Pe, ct.ss(np.zeros((1, 1)), np.zeros((1, 1)),
                                                          np.zeros((1, 1)), np.zeros((1, 1)),
                                                          inputs=list(ref.plant.y),
@@ -450,6 +467,10 @@ def main(argv=None) -> int:
     ap.add_argument("--points", nargs="+", metavar="F,G",
                     help="nonlinear: grid points (fractions of δ_p, δ̇_p) instead of "
                          "NONLINEAR_POINTS")
+    ap.add_argument("--skip", nargs="+", default=(), metavar="NAME",
+                    choices=("lmi_e2p", "weighted", "saturated", "saturated_aw"),
+                    help="nonlinear: approaches not run (e.g. saturated_aw, whose fast "
+                         "observer can stall IDAS)")
     ap.add_argument("--resume", action="store_true",
                     help="grid: keep the points of results/grid.json, compute the others")
     a = ap.parse_args(argv)
@@ -457,7 +478,8 @@ def main(argv=None) -> int:
         ap.error(f"--grid: at least 2 points per axis, got {a.grid}")
     if a.fractions and not all(0 < f for f in a.fractions):
         ap.error(f"--fractions: need fractions > 0, got {a.fractions}")
-    global NONLINEAR_POINTS, CASE
+    global NONLINEAR_POINTS, CASE, SKIP
+    SKIP = frozenset(a.skip)
     CASE = CASES[a.model]
     if a.out is None:
         a.out = OUT if a.model == "patil_wing" else OUT / a.model
