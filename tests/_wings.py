@@ -139,3 +139,19 @@ def in_vacuo(beam_model) -> tuple[np.ndarray, np.ndarray]:
     w2 = sl.eigvalsh(K.toarray(), M.toarray())
     omega = np.sqrt(np.clip(w2, 0.0, None))
     return omega, K.shape[0] * np.finfo(float).eps * w2.max() / (2.0 * omega)
+
+
+def swept_gla_case(speed: float = 20.0):
+    """The coarse swept wing of the sweep and robustness tests (8 elements, 20 deg: its
+    strips meet a gust at different times) at ``speed`` [m/s], 1 deg, no gravity, with its
+    linearisation, a modal ROM and a Riccati design: ``(system, eq, lin, rom, design)``."""
+    from casgla.control import Riccati
+    from casgla.gla import design, modal_model
+    from casgla.system import build_system
+
+    system = build_system(parse_aircraft(Wing(sweep_deg=20.0, elements=8).document()))
+    eq = system.equilibrium(speed=speed, rho=0.0889, aoa=np.deg2rad(1.0), gravity=0.0)
+    lin = system.linearise(eq)
+    rom = modal_model(lin, n_structural=4, n_gust=2)
+    d = design(rom, surface=0, surface_names=system.surface_names, method=Riccati())
+    return system, eq, lin, rom, d

@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from casgla.aircraft import parse_aircraft
-from casgla.control import Riccati, hinf_norm
-from casgla.gla import design, modal_model, rom_closed_loop
+from casgla.control import hinf_norm
+from casgla.gla import rom_closed_loop
 from casgla.sweep.robustness import (
     closed_loop_stability,
     disk_margin,
@@ -26,10 +25,9 @@ from casgla.sweep.robustness import (
     frequency_peak,
     performance_response,
 )
-from casgla.system import build_system
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _wings import Wing  # noqa: E402
+from _wings import swept_gla_case  # noqa: E402
 
 U = 20.0
 W = np.logspace(-2, 2, 400)
@@ -103,14 +101,7 @@ def test_frequency_peak_equals_hamiltonian_norm():
 # --------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def swept():
-    ac = parse_aircraft(Wing(sweep_deg=20.0, elements=8).document())
-    system = build_system(ac)
-    eq = system.equilibrium(speed=U, rho=0.0889, aoa=np.deg2rad(1.0), gravity=0.0)
-    lin = system.linearise(eq)
-    rom = modal_model(lin, n_structural=4, n_gust=2)
-    d = design(rom, surface=0, surface_names=system.surface_names,
-               method=Riccati())
-    return system, eq, lin, rom, d
+    return swept_gla_case(U)
 
 
 def _as_descriptor(rom):

@@ -12,9 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from casgla.aircraft import parse_aircraft
-from casgla.control import Riccati
-from casgla.gla import design, modal_model, simulate_linear, simulate_rom
+from casgla.gla import simulate_linear, simulate_rom
 from casgla.gla.linear import descriptor_loop
 from casgla.gust import GustField, OneMinusCosine
 from casgla.sweep.gust_batch import (
@@ -25,24 +23,16 @@ from casgla.sweep.gust_batch import (
     linear_gust_peaks,
     rom_gust_peaks,
 )
-from casgla.system import build_system
 
 sys.path.insert(0, str(Path(__file__).parent))
-from _wings import Wing  # noqa: E402
+from _wings import swept_gla_case  # noqa: E402
 
 U = 20.0
 
 
 @pytest.fixture(scope="module")
 def swept():
-    ac = parse_aircraft(Wing(sweep_deg=20.0, elements=8).document())
-    system = build_system(ac)
-    eq = system.equilibrium(speed=U, rho=0.0889, aoa=np.deg2rad(1.0), gravity=0.0)
-    lin = system.linearise(eq)
-    rom = modal_model(lin, n_structural=4, n_gust=2)
-    d = design(rom, surface=0, surface_names=system.surface_names,
-               method=Riccati())
-    return system, eq, lin, rom, d
+    return swept_gla_case(U)
 
 
 def _field(system, H, amp, t0):
