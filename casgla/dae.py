@@ -107,7 +107,7 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
         try:
             out = F(x0=x0, z0=z0, p=p_val)
         except RuntimeError as exc:
-            raise RuntimeError(f"IDAS failed: {exc}{_diagnosis(exc)}") from exc
+            raise RuntimeError(f"IDAS failed{_diagnosis(exc)}: {exc}") from exc
         xf = np.asarray(out["xf"]).T
         zf = np.asarray(out["zf"]).T
         stats = dict(F.stats())
@@ -325,7 +325,7 @@ class IDAS:
             try:
                 out = F(x0=x0, z0=z0, p=p)
             except RuntimeError as exc:
-                raise RuntimeError(f"IDAS failed ({self.name}): {exc}{_diagnosis(exc)}") \
+                raise RuntimeError(f"IDAS failed ({self.name}){_diagnosis(exc)}: {exc}") \
                     from exc
             xf, zf = np.asarray(out["xf"]).T, np.asarray(out["zf"]).T
             stats = dict(F.stats())
@@ -343,7 +343,7 @@ class IDAS:
                     out = F(x0=x, z0=z, p=np.concatenate([np.ravel(p), [t_grid[a]]]))
                 except RuntimeError as exc:
                     raise RuntimeError(f"IDAS failed ({self.name}) after t = {t_grid[a]:.6g} "
-                                       f"s: {exc}{_diagnosis(exc)}") from exc
+                                       f"s{_diagnosis(exc)}: {exc}") from exc
                 xs.append(np.asarray(out["xf"]).T)
                 zs.append(np.asarray(out["zf"]).T)
                 x, z = xs[-1][-1], zs[-1][-1]

@@ -270,9 +270,11 @@ def test_collapsed_step_fails_fast_with_a_diagnosis():
     # forced by a ramp from 0.5 s: the kink leaves a free oscillation of 1e-7 (> atol)
     ramp = w**2 * 1e-3 * ca.fmax(0.0, t - 0.5)
     t0 = time.perf_counter()
-    with pytest.raises(RuntimeError, match="step size collapsed"):
+    with pytest.raises(RuntimeError, match="step size collapsed") as err:
         integrate_dae(x, z, ca.SX.sym("p", 0), ca.vertcat(x[1], z[0]),
                       z[0] + w**2 * x[0] - ramp, np.array([0.0, 1.0, 2.0]), np.zeros(2),
                       np.zeros(1), np.zeros(0), rtol=1e-6, atol=1e-9, t=t)
+    # on the first line: the GLA pipeline records the first line of a failure
+    assert "step size collapsed" in str(err.value).splitlines()[0]
     # the budget, not the clock, stops it: well under a minute on any machine
     assert MAX_STEPS_PER_OUTPUT <= 100_000 and time.perf_counter() - t0 < 60.0
