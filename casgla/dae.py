@@ -4,6 +4,15 @@ Second-order structural systems ``R(q, qd, qdd, t) = 0`` are integrated in the s
 form ``x = [q, qd, aero...]``, ``q' = qd``, ``qd' = a``, with the accelerations ``a`` as
 algebraic states and ``0 = R(q, qd, a, t)`` as the algebraic equation: the mass matrix
 stays an operator, never inverted (DESIGN.md section 2).
+
+**A run is one IDAS call, never split** (not even to report progress). A restart in the
+middle of a run starts BDF at order 1 from the state derivatives CasADi is given (zeros,
+``init_xdot``), inconsistent wherever the state moves; the kick excites the stiff, almost
+undamped axial/shear modes of the beams, which IDAS then resolves step by step. Measured
+with pieces of 100 samples: the 48-element Patil wing, 10 s open loop, takes 495 steps and
+1.5 s in one run and had not finished after 13 min in pieces; with consistent
+``init_xdot`` at every restart the fifth piece still took 50 000 steps; a 6-element swept
+wing took 449k steps after its first restart, 80 in one run.
 """
 
 from __future__ import annotations
@@ -68,10 +77,8 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
     calc_ic : bool
         Let IDAS correct ``z0``; off by default because callers pass consistent values.
     progress : casgla.io.Progress, optional
-        Report the simulated time reached: the grid is integrated in up to 20 equal
-        pieces (a uniform grid and a time-dependent DAE: one integrator with the start
-        time of a piece as a parameter; IDAS restarts at each piece, which changes the
-        result within the tolerances).
+        Told the simulated time reached at the end. The run is one IDAS call: a restart
+        in the middle costs far more than the run (module docstring).
 
     Raises
     ------
@@ -101,72 +108,22 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
                      "jit_options": {"flags": ["-O1"], "verbose": False}})
     if max_step is not None:
         opts["max_step_size"] = float(max_step)
-    m = _piece(t_grid) if progress is not None else None
-    if m is None:
-        F = ca.integrator("idas", "idas", dae, float(t_grid[0]), t_grid[1:].tolist(), opts)
-        try:
-            out = F(x0=x0, z0=z0, p=p_val)
-        except RuntimeError as exc:
-            raise RuntimeError(f"IDAS failed{_diagnosis(exc)}: {exc}") from exc
-        xf = np.asarray(out["xf"]).T
-        zf = np.asarray(out["zf"]).T
-        stats = dict(F.stats())
-        if progress is not None:
-            progress.update(float(t_grid[-1]), force=True)
-            progress.close()
-    else:
-        xf, zf, stats = _pieces(dae, t_grid, m, x0, z0, p_val, opts, progress)
+    F = ca.integrator("idas", "idas", dae, float(t_grid[0]), t_grid[1:].tolist(), opts)
+    try:
+        out = F(x0=x0, z0=z0, p=p_val)
+    except RuntimeError as exc:
+        raise RuntimeError(f"IDAS failed{_diagnosis(exc)}: {exc}") from exc
+    xf = np.asarray(out["xf"]).T
+    zf = np.asarray(out["zf"]).T
+    stats = dict(F.stats())
+    if progress is not None:
+        progress.update(float(t_grid[-1]), force=True)
+        progress.close()
     if not (np.all(np.isfinite(xf)) and np.all(np.isfinite(zf))):
         raise RuntimeError("IDAS returned non-finite states")
     xs = np.vstack([np.asarray(x0, dtype=float).ravel(), xf])
     zs = np.vstack([np.asarray(z0, dtype=float).ravel(), zf])
     return DAEResult(t_grid, xs, zs, stats)
-
-
-#: Output samples above which :meth:`IDAS.run` integrates in pieces to report progress.
-MIN_PIECED = 1000
-
-
-def _piece(t_grid: np.ndarray) -> int | None:
-    """Samples per piece of a uniform grid (None: not uniform, or too short)."""
-    d = np.diff(t_grid)
-    if t_grid.size < 41 or np.ptp(d) > 1e-9 * d.mean():
-        return None
-    return int(np.ceil((t_grid.size - 1) / 20))
-
-
-def _pieces(dae: dict, t_grid: np.ndarray, m: int, x0, z0, p_val, opts, progress):
-    """Integrate ``t_grid`` in pieces of ``m`` intervals with one integrator: time is
-    ``tau + t_start``, ``t_start`` an extra parameter."""
-    t = dae.get("t")
-    if t is None:  # autonomous: the offset is not needed
-        t = type(dae["x"]).sym("t")
-    tau, t_start = type(t).sym("tau"), type(t).sym("t_start")
-    sub = {k: ca.substitute(dae[k], t, tau + t_start) for k in ("ode", "alg")}
-    dae2 = {"x": dae["x"], "z": dae["z"], "p": ca.vertcat(dae["p"], t_start), "t": tau} | sub
-    h = float(t_grid[1] - t_grid[0])
-    builds: dict[int, ca.Function] = {}
-    xs, zs, stats = [], [], {}
-    x, z = np.asarray(x0, float).ravel(), np.asarray(z0, float).ravel()
-    for a in range(0, t_grid.size - 1, m):
-        b = min(a + m, t_grid.size - 1)
-        if b - a not in builds:
-            builds[b - a] = ca.integrator("idas", "idas", dae2, 0.0,
-                                          (h * np.arange(1, b - a + 1)).tolist(), opts)
-        F = builds[b - a]
-        try:
-            out = F(x0=x, z0=z, p=np.concatenate([np.ravel(p_val), [t_grid[a]]]))
-        except RuntimeError as exc:
-            raise RuntimeError(f"IDAS failed after t = {t_grid[a]:.6g} s: {exc}") from exc
-        xs.append(np.asarray(out["xf"]).T)
-        zs.append(np.asarray(out["zf"]).T)
-        x, z = xs[-1][-1], zs[-1][-1]
-        for k, v in F.stats().items():
-            if isinstance(v, int | float) and not isinstance(v, bool):
-                stats[k] = stats.get(k, 0) + v
-        progress.update(float(t_grid[b]), force=b == t_grid.size - 1)
-    progress.close()
-    return np.vstack(xs), np.vstack(zs), stats
 
 
 # --------------------------------------------------------------------------------------
@@ -267,8 +224,7 @@ class IDAS:
         key = ("grid", t_grid.size, float(t_grid[0]), float(t_grid[-1]),
                hash(t_grid.tobytes()))
         if key not in self._cache:
-            for k in [k for k in self._cache if k[0] != "piece"]:
-                del self._cache[k]  # one full grid at a time: integrators hold IDAS memory
+            self._cache.clear()  # one grid at a time: integrators hold IDAS memory
             self._cache[key] = ca.integrator(self.name, "idas", self.dae, float(t_grid[0]),
                                              t_grid[1:].tolist(), self._opts())
         return self._cache[key]
@@ -279,32 +235,13 @@ class IDAS:
             opts["max_step_size"] = float(self.max_step)
         return opts
 
-    def _piece_integrator(self, n: int, h: float) -> ca.Function:
-        """IDAS over ``n`` intervals of ``h`` in the time ``tau = t - t_start`` with
-        ``t_start`` appended to the parameters (one build serves every piece)."""
-        key = ("piece", n, h)
-        if key not in self._cache:
-            d = self.dae
-            tau = ca.MX.sym("tau")
-            X = ca.MX.sym("x", d.size1_in(1))
-            z = ca.MX.sym("z", d.size1_in(2))
-            p = ca.MX.sym("p", d.size1_in(3) + 1)
-            u = ca.MX.sym("u", d.size1_in(4))
-            outs = d(tau + p[-1], X, z, p[:-1], u)
-            G = ca.Function(f"{self.name}_piece", [tau, X, z, p, u], list(outs),
-                            ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
-            self._cache[key] = ca.integrator(self.name, "idas", G, 0.0,
-                                             (h * np.arange(1, n + 1)).tolist(), self._opts())
-        return self._cache[key]
-
     def run(self, t_grid: np.ndarray, x0: np.ndarray, z0: np.ndarray, p: np.ndarray, *,
             progress=None) -> DAEResult:
         """Integrate from ``(x0, z0)`` (consistent) with parameters ``p``.
 
-        ``progress`` (a :class:`casgla.io.Progress`): a uniform grid of more than
-        ``MIN_PIECED`` samples is integrated in 20 pieces and the simulated time reached is
-        reported after each (IDAS restarts at a piece boundary; the states carry over); a
-        shorter run reports its end only.
+        ``progress`` (a :class:`casgla.io.Progress`): told the end time when the run is
+        done. The run is one IDAS call (a restart in the middle costs far more than the
+        run: module docstring).
 
         Raises
         ------
@@ -316,43 +253,17 @@ class IDAS:
             raise ValueError("t_grid [s]: need >= 2 strictly increasing times")
         x0 = np.asarray(x0, dtype=float).ravel()
         z0 = np.asarray(z0, dtype=float).ravel()
-        # short runs in one piece: a restart at a piece boundary can cost IDAS far more
-        # than the run (a 6-element swept wing, whose 2.5e4 rad/s mode has a damping of
-        # 1e-4 1/s: 449k steps after the first restart, 80 steps in one run of 0.2 s)
-        m = None if progress is None or t_grid.size <= MIN_PIECED else _piece(t_grid)
-        if m is None:
-            F = self.integrator(t_grid)
-            try:
-                out = F(x0=x0, z0=z0, p=p)
-            except RuntimeError as exc:
-                raise RuntimeError(f"IDAS failed ({self.name}){_diagnosis(exc)}: {exc}") \
-                    from exc
-            xf, zf = np.asarray(out["xf"]).T, np.asarray(out["zf"]).T
-            stats = dict(F.stats())
-            if progress is not None:
-                progress.update(float(t_grid[-1]), force=True)
-                progress.close()
-        else:
-            h = float(t_grid[1] - t_grid[0])
-            xs, zs, stats = [], [], {}
-            x, z = x0, z0
-            for a in range(0, t_grid.size - 1, m):
-                b = min(a + m, t_grid.size - 1)
-                F = self._piece_integrator(b - a, h)
-                try:
-                    out = F(x0=x, z0=z, p=np.concatenate([np.ravel(p), [t_grid[a]]]))
-                except RuntimeError as exc:
-                    raise RuntimeError(f"IDAS failed ({self.name}) after t = {t_grid[a]:.6g} "
-                                       f"s{_diagnosis(exc)}: {exc}") from exc
-                xs.append(np.asarray(out["xf"]).T)
-                zs.append(np.asarray(out["zf"]).T)
-                x, z = xs[-1][-1], zs[-1][-1]
-                for k, v in F.stats().items():
-                    if isinstance(v, int | float) and not isinstance(v, bool):
-                        stats[k] = stats.get(k, 0) + v
-                progress.update(float(t_grid[b]), force=b == t_grid.size - 1)
+        F = self.integrator(t_grid)
+        try:
+            out = F(x0=x0, z0=z0, p=p)
+        except RuntimeError as exc:
+            raise RuntimeError(f"IDAS failed ({self.name}){_diagnosis(exc)}: {exc}") \
+                from exc
+        xf, zf = np.asarray(out["xf"]).T, np.asarray(out["zf"]).T
+        stats = dict(F.stats())
+        if progress is not None:
+            progress.update(float(t_grid[-1]), force=True)
             progress.close()
-            xf, zf = np.vstack(xs), np.vstack(zs)
         if not (np.all(np.isfinite(xf)) and np.all(np.isfinite(zf))):
             raise RuntimeError(f"IDAS returned non-finite states ({self.name})")
         return DAEResult(t_grid, np.vstack([x0, xf]), np.vstack([z0, zf]), stats)

@@ -220,10 +220,10 @@ def test_progress_reports_the_time_reached():
         Progress(0.0)
 
 
-def test_integration_in_pieces_matches_one_run():
+def test_progress_reports_the_end_and_leaves_the_run_unchanged():
     # x'' + 2 zeta w x' + w^2 x = sin(3 t) as x' = v, v' = a, 0 = a + 2 zeta w v + w^2 x
-    # - sin(3 t): the pieces restart IDAS with the time of each piece as a parameter; the
-    # result must match one run (and the closed form) within the tolerances
+    # - sin(3 t): a run with progress is the same single IDAS call (never split: a restart
+    # in mid-run kicks the stiff modes, casgla.dae's docstring), told its end time once
     import casadi as ca
 
     from casgla.dae import integrate_dae
@@ -239,11 +239,11 @@ def test_integration_in_pieces_matches_one_run():
     args = (x, z, p, ode, alg, grid, np.zeros(2), np.zeros(1), np.zeros(0))
     one = integrate_dae(*args, rtol=1e-9, atol=1e-11, t=t)
     buf = io.StringIO()
-    pieces = integrate_dae(*args, rtol=1e-9, atol=1e-11, t=t,
-                           progress=Progress(6.0, stream=buf, interval=0.0))
-    assert pieces.x.shape == one.x.shape
-    assert np.abs(pieces.x - one.x).max() < 1e-6  # 1e-6 of the 0.1 amplitude: 1e3 rtol
-    assert len(buf.getvalue().splitlines()) == 20
+    told = integrate_dae(*args, rtol=1e-9, atol=1e-11, t=t,
+                         progress=Progress(6.0, stream=buf, interval=0.0))
+    assert np.array_equal(told.x, one.x)
+    assert told.stats["nsteps"] == one.stats["nsteps"]
+    assert "6" in buf.getvalue().splitlines()[-1]
     # an independent integrator on the ODE form
     from scipy.integrate import solve_ivp
 
