@@ -428,10 +428,19 @@ def test_interrupted_client_resumes(external_cluster, cases, local_run, tmp_path
     target = cases[-2].id
     runner = functools.partial(_interrupting_runner, target=target,
                                counter=tmp_path / "interrupted", client_pid=os.getpid())
-    with SweepSession(out, scheduler=external_cluster, runner=runner, progress=False,
-                      idle_timeout=IDLE) as s:
-        with pytest.raises(KeyboardInterrupt):
-            s.run(cases)
+    # The interrupt must reach Python, as it does in a fresh `casgla sweep` process (the
+    # command installs its own handler). After half of the suite ran in this process a
+    # SIGINT from the worker no longer did (measured with either half; Python's handler,
+    # probed by a SIGINT to itself after every test, still worked), and re-installing the
+    # handler restores it: native code loaded by earlier tests can take the signal first.
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with SweepSession(out, scheduler=external_cluster, runner=runner, progress=False,
+                          idle_timeout=IDLE) as s:
+            with pytest.raises(KeyboardInterrupt):
+                s.run(cases)
+    finally:
+        signal.signal(signal.SIGINT, old)
     before = SweepStore(out).finished()
     assert target not in before  # it was running when the client stopped
     again = run_sweep(cases, out, scheduler=external_cluster, progress=False,
