@@ -77,8 +77,8 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
     calc_ic : bool
         Let IDAS correct ``z0``; off by default because callers pass consistent values.
     progress : casgla.io.Progress, optional
-        Told the simulated time reached at the end. The run is one IDAS call: a restart
-        in the middle costs far more than the run (module docstring).
+        Told the start and the end of the run. The run is one IDAS call: a restart in the
+        middle costs far more than the run (module docstring).
 
     Raises
     ------
@@ -109,6 +109,8 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
     if max_step is not None:
         opts["max_step_size"] = float(max_step)
     F = ca.integrator("idas", "idas", dae, float(t_grid[0]), t_grid[1:].tolist(), opts)
+    if progress is not None:
+        progress.update(float(t_grid[0]), force=True)  # the start: IDAS is running
     try:
         out = F(x0=x0, z0=z0, p=p_val)
     except RuntimeError as exc:
@@ -239,8 +241,8 @@ class IDAS:
             progress=None) -> DAEResult:
         """Integrate from ``(x0, z0)`` (consistent) with parameters ``p``.
 
-        ``progress`` (a :class:`casgla.io.Progress`): told the end time when the run is
-        done. The run is one IDAS call (a restart in the middle costs far more than the
+        ``progress`` (a :class:`casgla.io.Progress`): told the start and the end of the
+        run. The run is one IDAS call (a restart in the middle costs far more than the
         run: module docstring).
 
         Raises
@@ -254,6 +256,8 @@ class IDAS:
         x0 = np.asarray(x0, dtype=float).ravel()
         z0 = np.asarray(z0, dtype=float).ravel()
         F = self.integrator(t_grid)
+        if progress is not None:
+            progress.update(float(t_grid[0]), force=True)  # the start: IDAS is running
         try:
             out = F(x0=x0, z0=z0, p=p)
         except RuntimeError as exc:

@@ -223,7 +223,7 @@ def test_progress_reports_the_time_reached():
 def test_progress_reports_the_end_and_leaves_the_run_unchanged():
     # x'' + 2 zeta w x' + w^2 x = sin(3 t) as x' = v, v' = a, 0 = a + 2 zeta w v + w^2 x
     # - sin(3 t): a run with progress is the same single IDAS call (never split: a restart
-    # in mid-run kicks the stiff modes, casgla.dae's docstring), told its end time once
+    # in mid-run kicks the stiff modes, casgla.dae's docstring), told its start and end
     import casadi as ca
 
     from casgla.dae import integrate_dae
@@ -243,7 +243,8 @@ def test_progress_reports_the_end_and_leaves_the_run_unchanged():
                          progress=Progress(6.0, stream=buf, interval=0.0))
     assert np.array_equal(told.x, one.x)
     assert told.stats["nsteps"] == one.stats["nsteps"]
-    assert "6" in buf.getvalue().splitlines()[-1]
+    lines = buf.getvalue().splitlines()
+    assert len(lines) == 2 and "t = 0 of 6 s" in lines[0] and "t = 6 of 6 s" in lines[1]
     # an independent integrator on the ODE form
     from scipy.integrate import solve_ivp
 
