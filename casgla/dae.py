@@ -115,6 +115,7 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
         out = F(x0=x0, z0=z0, p=p_val)
     except RuntimeError as exc:
         raise RuntimeError(f"IDAS failed{_diagnosis(exc)}: {exc}") from exc
+    _honour_interrupt()
     xf = np.asarray(out["xf"]).T
     zf = np.asarray(out["zf"]).T
     stats = dict(F.stats())
@@ -151,6 +152,16 @@ IDAS_OPTIONS = {"linear_solver": "csparse", "max_num_steps": MAX_STEPS_PER_OUTPU
                 # CasADi's default of 64 directions per sweep it was evaluated 9 times on the
                 # UAV: 158 ms instead of 18 ms)
                 "common_options": {"helper_options": {"max_num_dir": 1 << 20}}}
+
+
+def _honour_interrupt() -> None:
+    """Raise KeyboardInterrupt if the command line's SIGINT handler fired during the run:
+    CasADi turns the KeyboardInterrupt into a failed residual, which IDAS may treat as
+    recoverable and step past, so a Ctrl-C can end in a completed run."""
+    from casgla import _interrupt
+
+    if _interrupt.FIRED.is_set():
+        raise KeyboardInterrupt
 
 
 def _diagnosis(exc: Exception) -> str:
@@ -263,6 +274,7 @@ class IDAS:
         except RuntimeError as exc:
             raise RuntimeError(f"IDAS failed ({self.name}){_diagnosis(exc)}: {exc}") \
                 from exc
+        _honour_interrupt()
         xf, zf = np.asarray(out["xf"]).T, np.asarray(out["zf"]).T
         stats = dict(F.stats())
         if progress is not None:
