@@ -109,19 +109,7 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
     if max_step is not None:
         opts["max_step_size"] = float(max_step)
     F = ca.integrator("idas", "idas", dae, float(t_grid[0]), t_grid[1:].tolist(), opts)
-    if progress is not None:
-        progress.update(float(t_grid[0]), force=True)  # the start: IDAS is running
-    try:
-        out = F(x0=x0, z0=z0, p=p_val)
-    except RuntimeError as exc:
-        raise RuntimeError(f"IDAS failed{_diagnosis(exc)}: {exc}") from exc
-    _honour_interrupt()
-    xf = np.asarray(out["xf"]).T
-    zf = np.asarray(out["zf"]).T
-    stats = dict(F.stats())
-    if progress is not None:
-        progress.update(float(t_grid[-1]), force=True)
-        progress.close()
+    xf, zf, stats = _call(F, t_grid, x0, z0, p_val, progress, "IDAS failed")
     if not (np.all(np.isfinite(xf)) and np.all(np.isfinite(zf))):
         raise RuntimeError("IDAS returned non-finite states")
     xs = np.vstack([np.asarray(x0, dtype=float).ravel(), xf])
@@ -152,6 +140,22 @@ IDAS_OPTIONS = {"linear_solver": "csparse", "max_num_steps": MAX_STEPS_PER_OUTPU
                 # CasADi's default of 64 directions per sweep it was evaluated 9 times on the
                 # UAV: 158 ms instead of 18 ms)
                 "common_options": {"helper_options": {"max_num_dir": 1 << 20}}}
+
+
+def _call(F: ca.Function, t_grid: np.ndarray, x0, z0, p, progress, failed: str):
+    """One IDAS call on the whole grid: ``(xf, zf, stats)``, the progress told the start
+    and the end, a failure raised as ``RuntimeError(failed ...)`` with its diagnosis."""
+    if progress is not None:
+        progress.update(float(t_grid[0]), force=True)  # the start: IDAS is running
+    try:
+        out = F(x0=x0, z0=z0, p=p)
+    except RuntimeError as exc:
+        raise RuntimeError(f"{failed}{_diagnosis(exc)}: {exc}") from exc
+    _honour_interrupt()
+    if progress is not None:
+        progress.update(float(t_grid[-1]), force=True)
+        progress.close()
+    return np.asarray(out["xf"]).T, np.asarray(out["zf"]).T, dict(F.stats())
 
 
 def _honour_interrupt() -> None:
@@ -266,20 +270,8 @@ class IDAS:
             raise ValueError("t_grid [s]: need >= 2 strictly increasing times")
         x0 = np.asarray(x0, dtype=float).ravel()
         z0 = np.asarray(z0, dtype=float).ravel()
-        F = self.integrator(t_grid)
-        if progress is not None:
-            progress.update(float(t_grid[0]), force=True)  # the start: IDAS is running
-        try:
-            out = F(x0=x0, z0=z0, p=p)
-        except RuntimeError as exc:
-            raise RuntimeError(f"IDAS failed ({self.name}){_diagnosis(exc)}: {exc}") \
-                from exc
-        _honour_interrupt()
-        xf, zf = np.asarray(out["xf"]).T, np.asarray(out["zf"]).T
-        stats = dict(F.stats())
-        if progress is not None:
-            progress.update(float(t_grid[-1]), force=True)
-            progress.close()
+        xf, zf, stats = _call(self.integrator(t_grid), t_grid, x0, z0, p, progress,
+                              f"IDAS failed ({self.name})")
         if not (np.all(np.isfinite(xf)) and np.all(np.isfinite(zf))):
             raise RuntimeError(f"IDAS returned non-finite states ({self.name})")
         return DAEResult(t_grid, np.vstack([x0, xf]), np.vstack([z0, zf]), stats)
