@@ -338,6 +338,9 @@ class Aircraft:
         Thrust inputs, each a follower force on one node.
     flight : FlightCondition or None
         Nominal flight condition; its surfaces name entries of ``aero.surface_names``.
+    damping : ndarray, shape (n_elements, 2), optional
+        Strain-rate (Kelvin-Voigt) damping times ``[beta_f, beta_m]`` of the force and
+        moment strains [s] (:mod:`casgla.beam.element`); zero (undamped) by default.
     """
 
     name: str
@@ -357,6 +360,7 @@ class Aircraft:
     aero: AeroStrips | None = None
     thrust: tuple[Thrust, ...] = field(default_factory=tuple)
     flight: FlightCondition | None = None
+    damping: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         # Structural consistency only; physical ranges are checked by the loader, which
@@ -370,6 +374,12 @@ class Aircraft:
             ("inertia", float, (ne, 3, 3)), ("beam_of_element", int, (ne,)),
         ):
             put(self, key, _frozen(getattr(self, key), dtype, shape, f"Aircraft.{key}"))
+        if self.damping is None:
+            put(self, "damping", np.zeros((ne, 2)))
+        put(self, "damping", _frozen(self.damping, float, (ne, 2), "Aircraft.damping"))
+        if not np.all(np.isfinite(self.damping)) or np.any(self.damping < 0):
+            raise ValueError("Aircraft.damping: strain-rate damping times [s] must be finite "
+                             "and >= 0")
         put(self, "beam_names", tuple(self.beam_names))
         put(self, "lumped", tuple(self.lumped))
         if ne == 0 or np.any(self.elements < 0) or np.any(self.elements >= nn):
@@ -667,6 +677,8 @@ _BEAM = {
     "I1": _Field("kg m", "> 0", _pos),
     "I2": _Field("kg m", "> 0", _pos),
     "I3": _Field("kg m", "> 0", _pos),
+    "damping_force": _Field("s", ">= 0", _nonneg),
+    "damping_moment": _Field("s", ">= 0", _nonneg),
     "section_axes": _Field("-", "'chord' (default: e2 along the chord, e3 normal to it on "
                                 "the side of 'up') or 'up' (e3 = 'up' made normal to the "
                                 "beam)"),
@@ -1108,6 +1120,7 @@ def _parse_beam(beam: Any, where: str, scale: float, surface_names: list[str]) -
         "cg": cga[:, None] * aft + dist("cg_up", 0.0)[:, None] * np.array([0.0, 0.0, 1.0]),
         "inertia": np.stack([dist(k) for k in ("I1", "I2", "I3")], axis=1)[:, :, None]
         * np.eye(3),
+        "damping": np.stack([dist("damping_force", 0.0), dist("damping_moment", 0.0)], axis=1),
         "strips": None,
     }
     aero = beam.get("aero")
@@ -1331,5 +1344,5 @@ def parse_aircraft(data: dict, *, source: str = "<dict>", elements_scale: float 
         frames=cat("frames"), stiffness=cat("stiffness"), mass=cat("mass"), cg=cat("cg"),
         inertia=cat("inertia"), beam_of_element=np.asarray(beam_of, dtype=int),
         beam_names=tuple(beam_names), lumped=lumped, boundary=str(bc["type"]),
-        root_node=root, aero=aero, thrust=thrust, flight=flight,
+        root_node=root, aero=aero, thrust=thrust, flight=flight, damping=cat("damping"),
     )

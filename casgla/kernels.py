@@ -61,7 +61,15 @@ from casgla.beam.codegen import (
     compile_function,
     default_cache_dir,
 )
-from casgla.beam.element import N_PROP, kinematics, kinetic, node_functions, node_quaternion, unpack
+from casgla.beam.element import (
+    N_PROP,
+    dissipation,
+    kinematics,
+    kinetic,
+    node_functions,
+    node_quaternion,
+    unpack,
+)
 from casgla.beam.rotations import quat_normalised, quat_rate, rotmat_from_quat, spatial_rate
 
 __all__ = ["Kernel", "LIFT_AXES", "N_AERO", "N_STRIP", "body_kernel", "compile_kernels",
@@ -317,8 +325,12 @@ def _body_blocks(free: bool, b: dict[str, ca.SX], g):
 _BODY_IN = (("vb", 3), ("wb", 3), ("vbd", 3), ("wbd", 3), ("quat", 4))
 
 
-def _rigid_rows(T, qs, qds, qdds, vb, wb, vbd, wbd, free: bool, mass, S, gB, U_V):
-    """Lagrange rows of the entity's coordinates and, in free flight, its body rows."""
+def _rigid_rows(T, qs, qds, qdds, vb, wb, vbd, wbd, free: bool, mass, S, gB, U_V, f_q=0):
+    """Lagrange rows of the entity's coordinates and, in free flight, its body rows.
+
+    ``f_q`` is a generalised internal force on ``qs`` (strain-rate damping), which has no
+    resultant on the body.
+    """
     if free:
         s_vel = ca.vertcat(qds, vb, wb)
         s_acc = ca.vertcat(qdds, vbd, wbd)
@@ -327,7 +339,7 @@ def _rigid_rows(T, qs, qds, qdds, vb, wb, vbd, wbd, free: bool, mass, S, gB, U_V
     mom = ca.gradient(T, s_vel)
     dmom = ca.jtimes(mom, qs, qds) + ca.jtimes(mom, s_vel, s_acc)
     k = qs.numel()
-    r_q = dmom[:k] - ca.gradient(T, qs) + ca.gradient(U_V, qs)
+    r_q = dmom[:k] - ca.gradient(T, qs) + ca.gradient(U_V, qs) + f_q
     if not free:
         return r_q
     Pv, Hw = mom[k:k + 3], mom[k + 3:k + 6]
@@ -342,7 +354,8 @@ def _body_out(free: bool) -> tuple:
 
 @cache
 def element_kernel(free: bool) -> Kernel:
-    """A beam element (12 DOF): inertia, elasticity, gravity; body rows if ``free``.
+    """A beam element (12 DOF): inertia, elasticity, strain-rate damping, gravity; body rows
+    if ``free``.
 
     Inputs ``[qe, qde, qdde]`` (+ body), params ``[qr (8), prop (N_PROP), g]``, outputs
     ``r_q (12)`` (+ ``r_v, r_w``).
@@ -362,8 +375,9 @@ def element_kernel(free: bool) -> Kernel:
         S = 0
         for w, pt in pts:
             S = S + w * L0 * m * pt
+        _, f_damp = dissipation(eps, qe, qde, prop)
         return _rigid_rows(T, qe, qde, qdde, vb, wb, vbd, wbd, free, L0 * m, S, gB,
-                           U - ca.dot(gB, S)), {}
+                           U - ca.dot(gB, S), f_damp), {}
 
     return Kernel(f"elem{'_free' if free else ''}", ins, pars, outs, build)
 

@@ -7,6 +7,7 @@ import pytest
 from casgla.aircraft import load_aircraft, parse_aircraft
 from casgla.beam import build_beam
 from casgla.beam.dynamics import simulate_structure
+from casgla.beam.element import element_functions
 from casgla.beam.modal import modal_analysis, structural_matrices
 from casgla.beam.static import (
     NodalLoads,
@@ -17,15 +18,17 @@ from casgla.validation.beam import elastica_tip
 
 
 def cantilever(ne, *, EI=1.0, L=1.0, EA=1e7, up=(0, 0, 1), direction=(1, 0, 0), mass=1.0,
-               rot_inertia=1e-3):
+               rot_inertia=1e-3, damping=None):
     end = (np.asarray(direction, float) * L).tolist()
+    extra = {} if damping is None else {"damping_force": damping[0],
+                                        "damping_moment": damping[1]}
     return parse_aircraft({
         "name": "cantilever", "boundary": {"type": "clamped", "node": [0, 0, 0]},
         "beams": [{"name": "b", "up": list(up),
                    "segments": [{"start": [0, 0, 0], "end": end, "elements": ne}],
                    "EA": EA, "GA2": EA, "GA3": EA, "GJ": EI, "EI2": EI, "EI3": 2 * EI,
                    "mass": mass, "cg_up": 0.01, "I1": rot_inertia, "I2": rot_inertia,
-                   "I3": rot_inertia}]})
+                   "I3": rot_inertia, **extra}]})
 
 
 @pytest.fixture(scope="module")
@@ -175,6 +178,81 @@ def test_jacobian_matches_central_differences():
     # central differences have O(h^2) truncation and O(eps/h) round-off: 1e-6 relative to
     # the Jacobian's scale is well above both for h = 1e-6
     assert np.abs(J - Jfd).max() <= 1e-6 * np.abs(J).max()
+
+
+def _damping_matrices(bm):
+    """Tangent stiffness K and damping C = dr/dqd at the undeformed state (no loads)."""
+    n = bm.n
+    q, qd = ca.MX.sym("q", n), ca.MX.sym("qd", n)
+    z = np.zeros(n)
+    r = bm.residual(q, qd, z, bm.identity_ref(), bm.env(), np.zeros(6 * bm.aircraft.n_nodes),
+                    np.zeros(6 * bm.aircraft.n_nodes))
+    K, C = ca.Function("KC", [q, qd], [ca.jacobian(r, q), ca.jacobian(r, qd)])(bm.q0(), z)
+    return np.asarray(K), np.asarray(C)
+
+
+def test_strain_rate_damping_power_balance():
+    # Lagrange's equations with a Rayleigh dissipation function D: the residual's power is
+    # qd . r = dE/dt + 2 D (E = T + U + V, a clamped beam in a fixed frame). An algebraic
+    # identity of the exact derivatives: it holds to round-off (1e-10 of the terms' scale).
+    ac = cantilever(5, damping=(1e-3, 2e-3))
+    bm = build_beam(ac)
+    rng = np.random.default_rng(7)
+    n = bm.n
+    q, qd, qdd = _random_state(bm, rng), rng.standard_normal(n), rng.standard_normal(n)
+    qr, env = bm.identity_ref(), bm.env(gravity=True)
+    zero = np.zeros(6 * ac.n_nodes)
+    r = np.asarray(bm.residual(q, qd, qdd, qr, env, zero, zero)).ravel()
+    qs, qds = ca.MX.sym("q", n), ca.MX.sym("qd", n)
+    E = ca.sum1(ca.vertcat(*bm.energy(qs, qds, qr, env)))
+    dE = ca.Function("dE", [qs, qds], [ca.gradient(E, qs), ca.gradient(E, qds)])
+    gq, gqd = (np.asarray(v).ravel() for v in dE(q, qd))
+    D = float(bm.dissipation(q, qd, qr))
+    assert D > 0
+    terms = np.abs(np.concatenate([qd * r, qd * gq, qdd * gqd, [2 * D]]))
+    assert abs(qd @ r - (gq @ qd + gqd @ qdd + 2 * D)) <= 1e-10 * terms.sum()
+    # a rigid translation of a deformed element strains nothing: no dissipation
+    e = 2
+    qe = np.asarray(bm.dofs.P @ q + bm.dofs.q_fixed).ravel()[bm.element_dofs()[:, e]]
+    qde = np.tile(np.r_[0.3, -1.0, 0.7, 0.0, 0.0, 0.0], 2)
+    Fd = element_functions()["dissipation"]
+    assert float(Fd(qe, rng.standard_normal(12), np.tile([1.0, 0, 0, 0], 2),
+                    bm.props[:, e])) > 0
+    assert float(Fd(qe, qde, np.tile([1.0, 0, 0, 0], 2), bm.props[:, e])) <= 1e-14 * D
+
+
+def test_strain_rate_damping_is_stiffness_proportional():
+    # With one damping time beta on all strains, the damping matrix at the unstressed state
+    # is beta times the stiffness (D = L0/2 beta eps_dot^T C eps_dot, U = L0/2 eps^T C eps):
+    # equal to round-off. Each mode then has the damping ratio beta omega / 2.
+    beta = 1e-3
+    K, C = _damping_matrices(build_beam(cantilever(10, damping=(beta, beta))))
+    assert np.abs(C - beta * K).max() <= 1e-12 * beta * np.abs(K).max()
+    K0, C0 = _damping_matrices(build_beam(cantilever(10)))
+    assert np.abs(C0).max() == 0.0 and np.array_equal(K0, K)
+    # force strains only: the bending modes of a slender beam barely strain axially or in
+    # shear, so their damping ratios are a small fraction of beta omega / 2 (the shear
+    # strain of bending is ~ EI / (GA h^2) = 1e-5 of the curvature term here)
+    bm = build_beam(cantilever(10, damping=(beta, 0.0)))
+    Kf, Cf = _damping_matrices(bm)
+    M = structural_matrices(bm)[1].toarray()
+    lam = np.linalg.eigvals(np.block([[np.zeros_like(M), np.eye(len(M))],
+                                      [-np.linalg.solve(M, Kf), -np.linalg.solve(M, Cf)]]))
+    lam = lam[lam.imag > 0]
+    lam = lam[np.argsort(np.abs(lam))][:3]
+    omega, zeta = np.abs(lam), -lam.real / np.abs(lam)
+    assert np.all(zeta < 1e-3 * beta * omega / 2)
+    # ... while the stiff modes carried by the force strains are damped: the fastest one
+    # at least critically for this beta
+    lam_all = np.linalg.eigvals(np.block([[np.zeros_like(M), np.eye(len(M))],
+                                          [-np.linalg.solve(M, Kf), -np.linalg.solve(M, Cf)]]))
+    fast = lam_all[np.argmax(np.abs(lam_all))]
+    assert abs(fast.imag) <= 1e-9 * abs(fast)
+
+
+def test_damping_times_are_checked():
+    with pytest.raises(ValueError, match=r"damping_force: must be >= 0 \[s\], got -1"):
+        cantilever(3, damping=(-1.0, 0.0))
 
 
 @pytest.mark.slow

@@ -27,7 +27,8 @@ RTOL = 1e-12
 
 
 def crooked_beam(ne_per_segment: int = 2):
-    """Swept, dihedral, offset-cg beam with a lumped mass: every kernel path is used."""
+    """Swept, dihedral, offset-cg, strain-rate damped beam with a lumped mass: every kernel
+    path is used."""
     return parse_aircraft({
         "name": "crooked", "boundary": {"type": "clamped", "node": [0, 0, 0]},
         "beams": [{"name": "b", "up": [0, 0, 1],
@@ -36,7 +37,7 @@ def crooked_beam(ne_per_segment: int = 2):
                                 {"end": [0.5, 4, 0.5], "elements": ne_per_segment}],
                    "EA": 1e5, "GA2": 1e5, "GA3": 1e5, "GJ": 10, "EI2": 20, "EI3": 40,
                    "mass": 0.7, "cg_up": 0.01, "cg_aft": 0.05, "I1": 0.1, "I2": 1e-3,
-                   "I3": 1e-3}],
+                   "I3": 1e-3, "damping_force": 2e-3, "damping_moment": 1e-3}],
         "lumped_masses": [{"position": [0.3, 2, 0.2], "mass": 2.0, "offset": [0.1, 0, 0.05],
                            "inertia": [0.1, 0.2, 0.3]}]})
 

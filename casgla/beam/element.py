@@ -14,7 +14,14 @@ Strains (objective, one-point quadrature; cf. Simo & Vu-Quoc 1986, Crisfield & J
     kappa = R0^T phi / L0                                 (moment strain)
     U     = L0 / 2 * [gamma; kappa]^T C [gamma; kappa]
 
-Both are unchanged by a rigid rotation of the element, so the strain energy is objective.
+Optional stiffness-proportional (Kelvin-Voigt) damping of the strain rates, with damping
+times ``beta_f`` (force strains gamma) and ``beta_m`` (moment strains kappa), enters as the
+dissipation function ``D = L0 / 2 * eps_dot^T B C B eps_dot`` with ``B = diag(sqrt(beta))``:
+the section stresses gain ``beta C eps_dot`` and a mode of frequency ``omega`` carried by
+those strains gets the damping ratio ``beta omega / 2``. ``D`` depends on the strain rates
+only, so rigid motions are not damped.
+
+Both strains are unchanged by a rigid rotation of the element, so the strain energy is objective.
 The kinetic energy uses two-point Gauss quadrature of the centre-of-mass velocity (linear
 interpolation of the reference line, section offset rotated by ``Lambda_m``) and of the
 rotational energy (nodal angular velocities interpolated linearly), in a frame moving with
@@ -41,13 +48,14 @@ from casgla.beam.rotations import (
 )
 
 # Element property vector layout: L0, R0 (9, column-major), C (36, column-major), m, cg (3),
-# J (9, column-major). See :func:`element_properties`.
-N_PROP = 1 + 9 + 36 + 1 + 3 + 9
+# J (9, column-major), sqrt(beta_f), sqrt(beta_m). See :func:`element_properties`.
+N_PROP = 1 + 9 + 36 + 1 + 3 + 9 + 2
 N_ENV = 9  # v_B (3), omega_B (3), g_B (3), body axes
 _GAUSS = ((0.5 - 0.5 / np.sqrt(3.0), 0.5), (0.5 + 0.5 / np.sqrt(3.0), 0.5))
 
 
-def element_properties(length, frame, stiffness, mass, cg, inertia) -> np.ndarray:
+def element_properties(length, frame, stiffness, mass, cg, inertia,
+                       damping=(0.0, 0.0)) -> np.ndarray:
     """Pack one element's data into the property vector used by the CasADi functions.
 
     Parameters
@@ -64,10 +72,18 @@ def element_properties(length, frame, stiffness, mass, cg, inertia) -> np.ndarra
         Centre-of-mass offset in the section frame [m].
     inertia : ndarray, shape (3, 3)
         Inertia per length about the centre of mass, section frame [kg m].
+    damping : sequence of 2 floats
+        Strain-rate damping times ``(beta_f, beta_m)`` of the force and moment strains [s],
+        stored as their square roots (no square root in the symbolic residual).
     """
+    damping = np.asarray(damping, dtype=float).reshape(2)
+    if not np.all(np.isfinite(damping)) or np.any(damping < 0):
+        raise ValueError(f"damping: strain-rate damping times [s] must be finite and >= 0, "
+                         f"got {damping.tolist()}")
     return np.concatenate([
         [length], np.asarray(frame).ravel(order="F"), np.asarray(stiffness).ravel(order="F"),
         [mass], np.asarray(cg), np.asarray(inertia).ravel(order="F"),
+        np.sqrt(damping),
     ])
 
 
@@ -80,6 +96,22 @@ def unpack(p):
     cg = p[47:50]
     J = ca.reshape(p[50:59], 3, 3)
     return L0, R0, C, m, cg, J
+
+
+def dissipation(eps, qe, qde, prop):
+    """Strain-rate dissipation of an element: ``(D, dD/dqde)`` (symbolic).
+
+    ``eps = [gamma; kappa]`` (6,) are the element's strains as expressions of ``qe`` (from
+    :func:`kinematics`, so that the graph is shared). ``D`` [W / 2] is the Rayleigh
+    dissipation function of the module docstring; its gradient (12,) is the generalised
+    damping force added to the residual, and ``qde . dD/dqde = 2 D`` the power it
+    dissipates.
+    """
+    L0, _, C, _, _, _ = unpack(prop)
+    eps_dot = ca.jtimes(eps, qe, qde)
+    s = ca.vertcat(prop[59] * eps_dot[0:3], prop[60] * eps_dot[3:6])
+    D = 0.5 * L0 * ca.dot(s, C @ s)
+    return D, ca.gradient(D, qde)
 
 
 def node_quaternion(psi, q_ref):
@@ -133,10 +165,12 @@ def element_functions() -> dict[str, ca.Function]:
     Returns a dict with
 
     ``residual(qe, qde, qdde, qr, prop, env) -> r``
-        ``d/dt(dT/dqdot) - dT/dq + dU/dq + dV/dq`` (12,), with ``v_B``, ``omega_B`` held
+        ``d/dt(dT/dqdot) - dT/dq + dU/dq + dV/dq + dD/dqdot`` (12,), with ``v_B``, ``omega_B`` held
         constant (clamped structure, or the structural part of a free aircraft).
     ``energy(qe, qde, qr, prop, env) -> (T, U, V)``
         Kinetic, strain and gravitational potential energy [J].
+    ``dissipation(qe, qde, qr, prop) -> D``
+        Dissipation function [W / 2] (see :func:`dissipation`).
     ``strain(qe, qr, prop) -> (gamma, kappa)``
     ``kinetic(qe, qde, qr, prop, vB, wB) -> T``
     """
@@ -159,7 +193,8 @@ def element_functions() -> dict[str, ca.Function]:
 
     pmom = ca.gradient(T, qde)
     inertial = ca.jtimes(pmom, qe, qde) + ca.jtimes(pmom, qde, qdde) - ca.gradient(T, qe)
-    r = inertial + ca.gradient(U, qe) + ca.gradient(V, qe)
+    D, f_damp = dissipation(eps, qe, qde, prop)
+    r = inertial + ca.gradient(U, qe) + ca.gradient(V, qe) + f_damp
 
     vBs, wBs = ca.SX.sym("vB", 3), ca.SX.sym("wB", 3)
     Tk, _ = kinetic(qe, qde, qr, prop, vBs, wBs)
@@ -168,6 +203,8 @@ def element_functions() -> dict[str, ca.Function]:
                                 ["qe", "qde", "qdde", "qr", "prop", "env"], ["r"]),
         "energy": ca.Function("elem_energy", [qe, qde, qr, prop, env], [T, U, V],
                               ["qe", "qde", "qr", "prop", "env"], ["T", "U", "V"]),
+        "dissipation": ca.Function("elem_dissipation", [qe, qde, qr, prop], [D],
+                                   ["qe", "qde", "qr", "prop"], ["D"]),
         "strain": ca.Function("elem_strain", [qe, qr, prop], [gamma, kappa],
                               ["qe", "qr", "prop"], ["gamma", "kappa"]),
         "kinetic": ca.Function("elem_kinetic", [qe, qde, qr, prop, vBs, wBs], [Tk],

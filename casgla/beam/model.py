@@ -89,7 +89,7 @@ class BeamModel:
     ----------
     aircraft : Aircraft
     dofs : DofMap
-    props : ndarray, shape (59, n_elements)
+    props : ndarray, shape (N_PROP, n_elements)
         Packed element properties.
     lumped : ndarray, shape (13, n_lumped)
         Packed lumped masses ``[M, offset, J]``.
@@ -100,6 +100,9 @@ class BeamModel:
         g_B]``, loads ``f_dead``/``f_fol`` (6 n_nodes,) per node ``[F, M]`` in N and N m.
     energy : casadi.Function
         ``(q, qd, qr, env) -> (T, U, V)`` [J].
+    dissipation : casadi.Function
+        ``(q, qd, qr) -> D``: the strain-rate dissipation function [W / 2]; the damping
+        forces dissipate the power ``2 D``.
     strains : casadi.Function
         ``(q, qr) -> (gamma, kappa)``, each (3, n_elements).
     """
@@ -110,6 +113,7 @@ class BeamModel:
     lumped: np.ndarray
     residual: ca.Function
     energy: ca.Function
+    dissipation: ca.Function
     strains: ca.Function
 
     @property
@@ -168,7 +172,8 @@ def build_beam(aircraft: Aircraft, *, expand: bool = True) -> BeamModel:
     lens = aircraft.lengths
     props = np.column_stack([
         element_properties(lens[e], aircraft.frames[e], aircraft.stiffness[e], aircraft.mass[e],
-                           aircraft.cg[e], aircraft.inertia[e]) for e in range(ne)
+                           aircraft.cg[e], aircraft.inertia[e], aircraft.damping[e])
+        for e in range(ne)
     ])
     lumped = np.column_stack([
         np.concatenate([[lm.mass], lm.offset, lm.inertia.ravel(order="F")])
@@ -242,8 +247,12 @@ def build_beam(aircraft: Aircraft, *, expand: bool = True) -> BeamModel:
                            ["q", "qd", "qdd", "qr", "env", "f_dead", "f_fol"], ["r"])
     energy = ca.Function("beam_energy", [q, qd, qr, env], [T_tot, U_tot, V_tot],
                          ["q", "qd", "qr", "env"], ["T", "U", "V"])
+    dissipation = ca.Function("beam_dissipation", [q, qd, qr],
+                              [ca.sum2(ef["dissipation"].map(ne)(Qe, Qde, QRe, PR))],
+                              ["q", "qd", "qr"], ["D"])
     g_, k_ = ef["strain"].map(ne)(Qe, QRe, PR)
     strains = ca.Function("beam_strains", [q, qr], [g_, k_], ["q", "qr"], ["gamma", "kappa"])
     if expand:
         residual, energy, strains = residual.expand(), energy.expand(), strains.expand()
-    return BeamModel(aircraft, dofs, props, lumped, residual, energy, strains)
+        dissipation = dissipation.expand()
+    return BeamModel(aircraft, dofs, props, lumped, residual, energy, dissipation, strains)
