@@ -121,9 +121,9 @@ def integrate_dae(x: ca.SX | ca.MX, z: ca.SX | ca.MX, p: ca.SX | ca.MX, ode, alg
 # DAEs built on an assembled model, with an explicit sparse Jacobian
 # --------------------------------------------------------------------------------------
 #: Most IDAS steps between two output times. A healthy run takes a few to a few hundred;
-#: when the step collapses (a stiff, nearly undamped mode resolved step by step, e.g. the
-#: beam's axial/shear modes after an abrupt input, at steps of ~1e-8 s) the run fails with
-#: a diagnosis after this many steps instead of crawling for hours.
+#: when the step collapses (a fast stiff part resolved step by step, e.g. a fast
+#: anti-windup observer at the limiter, at steps of ~1e-8 s) the run fails with a diagnosis
+#: after this many steps instead of crawling for hours. Read when an integrator is built.
 MAX_STEPS_PER_OUTPUT = 50_000
 
 #: IDAS options shared by every integrator of the project (see :func:`integrate_dae`).
@@ -172,8 +172,10 @@ def _diagnosis(exc: Exception) -> str:
     if "TOO_MUCH_WORK" not in str(exc):
         return ""
     return (f" [more than {MAX_STEPS_PER_OUTPUT} steps between two output times: the step "
-            f"size collapsed, usually a stiff, nearly undamped mode (the beam's axial/shear "
-            f"modes) excited by an abrupt input and resolved step by step]")
+            f"size collapsed on a fast, stiff part of the model resolved step by step, e.g. "
+            f"an anti-windup observer far faster than its controller switching at the flap "
+            f"limiter, or the beam's stiff axial/shear modes excited by an abrupt input "
+            f"(docs/performance.md, 'What stalls the step size')]")
 
 
 def wrapped_dae(inner, *, t: ca.MX, X: ca.MX, z: ca.MX, p: ca.MX, x, u, wg, par,
@@ -247,7 +249,9 @@ class IDAS:
         return self._cache[key]
 
     def _opts(self) -> dict:
-        opts = dict(IDAS_OPTIONS, abstol=self.atol, reltol=self.rtol, max_order=self.max_order)
+        # the step cap as it is now (a module setting a caller may change)
+        opts = dict(IDAS_OPTIONS, abstol=self.atol, reltol=self.rtol, max_order=self.max_order,
+                    max_num_steps=MAX_STEPS_PER_OUTPUT)
         if self.max_step is not None:
             opts["max_step_size"] = float(self.max_step)
         return opts

@@ -296,6 +296,32 @@ def test_observer_antiwindup_gain_and_saturated_loop(designs):
         observer_antiwindup(K0.system, weight=0.0)
 
 
+def test_observer_antiwindup_pole_cap(designs):
+    from casgla.control import observer_antiwindup
+
+    _, K0, *_ = designs
+    Ak, Ck = np.asarray(K0.system.A), np.asarray(K0.system.C)
+
+    def fastest(L):
+        return np.max(np.abs(np.linalg.eigvals(Ak - np.outer(L, Ck))))
+
+    own = np.max(np.abs(np.linalg.eigvals(Ak)))
+    free = fastest(observer_antiwindup(K0.system))
+    assert free > 3 * own  # the default observer is well faster than the controller
+    cap = 2 * own
+    L = observer_antiwindup(K0.system, max_pole=cap)
+    # within the cap, and at it to the bisection's resolution (1e-3 in log weight moves the
+    # poles by well under 1 %): the gentlest observer that is not needlessly slow
+    assert cap * 0.99 <= fastest(L) <= cap
+    assert np.all(np.linalg.eigvals(Ak - np.outer(L, Ck)).real < 0)
+    # a cap the observer already meets changes nothing
+    np.testing.assert_array_equal(observer_antiwindup(K0.system, max_pole=2 * free),
+                                  observer_antiwindup(K0.system))
+    # below the controller's own fastest pole no gain can do it
+    with pytest.raises(ValueError, match=r"max_pole \[1/s\]"):
+        observer_antiwindup(K0.system, max_pole=0.5 * own)
+
+
 @pytest.mark.parametrize("seed, factors", [(1, [(1.0, 0.5), (0.5, 0.5)]), (2, [(1.0, 0.5)])])
 def test_constrained_designs_on_the_plants_that_used_to_fail(seed, factors):
     # plants 1 and 2 of the family: every reconstruction's loop had a pole at ≈ -1e-5 rad/s

@@ -115,7 +115,10 @@ def test_patil_wing_flutter_boundary(wing6):
     assert abs(lam.imag) > 1.0  # flutter, not divergence
     ref = sl.eigvals(lin.A.toarray(), lin.E.toarray())
     ref = ref[np.isfinite(ref)]
+    # the rightmost pair: which of its two conjugates an argmax of the real parts picks
+    # is round-off, so the member in the upper half plane is compared
     top = ref[np.argmax(ref.real)]
+    top, lam = complex(top.real, abs(top.imag)), complex(lam.real, abs(lam.imag))
     bound = hi.bounds[int(np.argmin(abs(hi.eigenvalues - lam)))]
     assert 0 < bound < 0.1 * lam.real  # resolved beyond round-off
     assert abs(lam - top) <= 2 * bound
@@ -279,3 +282,18 @@ def test_collapsed_step_fails_fast_with_a_diagnosis():
     assert "step size collapsed" in str(err.value).splitlines()[0]
     # the budget, not the clock, stops it: well under a minute on any machine
     assert MAX_STEPS_PER_OUTPUT <= 100_000 and time.perf_counter() - t0 < 60.0
+
+
+def test_step_cap_is_read_when_the_integrator_is_built(monkeypatch):
+    """``casgla.dae.MAX_STEPS_PER_OUTPUT`` is the cap a caller may change: an IDAS built
+    after the change uses it (it used to be frozen into the options at import)."""
+    import casadi as ca
+
+    import casgla.dae as dae
+
+    x = ca.MX.sym("x")
+    f = ca.Function("f", [ca.MX.sym("t"), x, ca.MX.sym("z", 0), ca.MX.sym("p", 0),
+                          ca.MX.sym("u", 0)], [-x, ca.MX(0, 1), ca.MX(0, 1), ca.MX(0, 1)],
+                    ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
+    monkeypatch.setattr(dae, "MAX_STEPS_PER_OUTPUT", 7)
+    assert dae.IDAS(f, rtol=1e-6, atol=1e-9)._opts()["max_num_steps"] == 7

@@ -3,6 +3,8 @@ full nonlinear wing (coarse 12-element Patil wing, 20 m/s, 1 deg, no gravity).""
 
 from __future__ import annotations
 
+import warnings
+
 import control as ct
 import numpy as np
 import pytest
@@ -268,9 +270,17 @@ def test_nonlinear_antiwindup_is_inert_without_limits(wing, loop):
     t, f, nl = loop
     L = observer_antiwindup(d.controller.system, weight=1e3)
     a = nl.run(t, d, gust=f, hinge=False)
-    b = nl.run(t, d, gust=f, hinge=False, antiwindup=L)
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        b = nl.run(t, d, gust=f, hinge=False, antiwindup=L)
+    # an observer about as fast as the controller is not warned about ...
+    assert not [w for w in seen if "antiwindup" in str(w.message)]
     peak = np.max(np.abs(a.tip_z))
     assert np.max(np.abs(a.tip_z - b.tip_z)) <= 1e-9 * peak
+    # ... the default one, ~100 times faster than the controller, is
+    with pytest.warns(UserWarning, match="max_pole"):
+        nl.run(t[:6], d, gust=f, hinge=False,
+               antiwindup=observer_antiwindup(d.controller.system))
     with pytest.raises(ValueError, match="antiwindup"):
         nl.run(t, d, gust=f, antiwindup=L[:-1])
     with pytest.raises(ValueError, match="antiwindup"):

@@ -116,7 +116,8 @@ class SaturatedSimulation:
         return float(np.mean(self.limited))
 
 
-def observer_antiwindup(controller: ct.StateSpace, *, weight: float = 1.0) -> np.ndarray:
+def observer_antiwindup(controller: ct.StateSpace, *, weight: float = 1.0,
+                        max_pole: float | None = None) -> np.ndarray:
     """Observer-type anti-windup gain ``L`` of a single-output controller (Åström &
     Rundqwist 1989): while the actuator is limited the controller runs as an observer of
     its own output, ``x_K' = (A_K - L C_K) x_K + (B_K - L D_K) y``, so its states stop
@@ -128,16 +129,30 @@ def observer_antiwindup(controller: ct.StateSpace, *, weight: float = 1.0) -> np
     to the controller's state and output scaling. A larger ``weight`` gives a gentler
     observer (``weight -> inf``: no anti-windup).
 
+    The observer can be far faster than the controller (poles of 2.5e6 1/s at weight 1 for
+    a controller whose fastest pole is 2.6e4 1/s, ``studies/bench/damping.py``); in the
+    nonlinear loop such a pole can make IDAS's step collapse. ``max_pole`` caps it: the
+    weight is raised from ``weight`` until every pole of ``A_K - L C_K`` is within
+    ``max_pole`` in magnitude.
+
     Parameters
     ----------
     controller : control.StateSpace
         One output (``δ̈``), any number of inputs.
     weight : float
-        Scale of ``r`` [-]; > 0.
+        Scale of ``r`` [-]; > 0 (the smallest weight tried with ``max_pole``).
+    max_pole : float or None
+        Largest magnitude of an observer pole [1/s]; > the largest controller pole
+        magnitude (the limit of a vanishing gain). None: no cap.
 
     Returns
     -------
     ndarray (n_K,)
+
+    Raises
+    ------
+    ValueError
+        Bad input, an unstable observer, or a ``max_pole`` no weight can meet.
     """
     import scipy.linalg as sl
 
@@ -147,13 +162,44 @@ def observer_antiwindup(controller: ct.StateSpace, *, weight: float = 1.0) -> np
     if C.shape[0] != 1:
         raise ValueError(f"controller: one output is required, got {C.shape[0]}")
     nb = np.linalg.norm(B)
-    r = weight**2 * (np.linalg.norm(C @ B) / nb) ** 2 if nb > 0 else weight**2
+    scale = (np.linalg.norm(C @ B) / nb) ** 2 if nb > 0 else 1.0
     Q = B @ B.T + 1e-9 * np.linalg.norm(B @ B.T) * np.eye(A.shape[0])
-    P = sl.solve_continuous_are(A.T, C.T, Q, np.array([[r]]))
-    L = (P @ C.T / r).ravel()
-    if not np.all(np.linalg.eigvals(A - np.outer(L, C)).real < 0):
-        raise ValueError("observer_antiwindup: A_K - L C_K is not stable")
-    return L
+
+    def gain(w: float) -> np.ndarray:
+        r = w**2 * scale
+        P = sl.solve_continuous_are(A.T, C.T, Q, np.array([[r]]))
+        L = (P @ C.T / r).ravel()
+        if not np.all(np.linalg.eigvals(A - np.outer(L, C)).real < 0):
+            raise ValueError("observer_antiwindup: A_K - L C_K is not stable")
+        return L
+
+    def fastest(L: np.ndarray) -> float:
+        return float(np.max(np.abs(np.linalg.eigvals(A - np.outer(L, C)))))
+
+    L = gain(weight)
+    if max_pole is None or fastest(L) <= max_pole:
+        return L
+    own = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    if not (np.isfinite(max_pole) and max_pole > own):
+        raise ValueError(f"max_pole [1/s]: must exceed the controller's fastest pole "
+                         f"{own:.4g} 1/s (the observer's limit as the gain vanishes), got "
+                         f"{max_pole!r}")
+    # bisection on log(weight): the poles slow down as the weight grows
+    lo, hi = np.log(weight), np.log(weight)
+    for _ in range(60):
+        hi += np.log(10.0)
+        if fastest(gain(np.exp(hi))) <= max_pole:
+            break
+    else:
+        raise ValueError(f"max_pole [1/s]: no weight up to {np.exp(hi):.3g} brings the "
+                         f"observer's poles within {max_pole:.4g} 1/s")
+    while hi - lo > 1e-3:
+        mid = 0.5 * (lo + hi)
+        if fastest(gain(np.exp(mid))) <= max_pole:
+            hi = mid
+        else:
+            lo = mid
+    return gain(np.exp(hi))
 
 
 def simulate_saturated(plant: GeneralisedPlant, controller: ct.StateSpace,

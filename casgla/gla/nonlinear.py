@@ -28,15 +28,20 @@ actual flap angle, rate and acceleration (``φ_δ``'s own derivative neglected).
 :func:`casgla.control.observer_antiwindup`): ``x_K' = A_K x_K + B_K y + L (a φ_a - u)``, the
 controller observes the command the limiter passes on (stop damping excluded); with no
 limit engaged ``a φ_a = u`` exactly and the loop is the plain one. A fast observer (the
-default weight of :func:`~casgla.control.observer_antiwindup` can put its poles at 1e6-1e7
-1/s) can excite the beam's shear/rotary-inertia modes (3e6 rad/s on the coarse Patil wing,
-from its assumed GA and I2, I3), which IDAS then resolves step by step: such a run does
-not finish. A larger weight (a slower observer) avoids it.
+default weight of :func:`~casgla.control.observer_antiwindup` put its poles at 2.5e6 1/s
+on the 12-element Patil wing, whose controller's fastest pole is 2.6e4 1/s) switches at
+the limiter on a microsecond scale, next to the beam's stiff high-frequency modes, and IDAS's step
+collapses (``studies/bench/damping.py``: the run fails at t = 2.3 s; damping the beam's
+strain rates, ``damping_force = damping_moment = 1e-5`` s, lets it finish in 5100 steps;
+an observer capped at ten times the controller's fastest pole, ``max_pole``, in 1581).
+:meth:`NonlinearLoop.run` warns when the observer is more than ``AW_SPEED_WARNING`` times
+faster than the controller.
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Mapping
 
 import casadi as ca
@@ -52,6 +57,9 @@ __all__ = ["GUST_KINDS", "LIMIT_ORDER", "NonlinearLoop", "simulate_nonlinear"]
 
 #: Exponent N of the smooth limiter (see the module docstring).
 LIMIT_ORDER = 8
+#: An anti-windup observer faster than this many times the controller's fastest pole is
+#: warned about (module docstring).
+AW_SPEED_WARNING = 10.0
 #: Gust parametrisations of the loop: the closed 1-cos, a sampled record (linear or
 #: B-spline in the penetration distance), or none.
 GUST_KINDS = ("one_minus_cosine", "record", None)
@@ -264,6 +272,15 @@ class NonlinearLoop:
                     raise ValueError(f"antiwindup: need {kk} finite gains (one per "
                                      f"controller state), got {L.size}")
                 Lp[:kk] = L
+                own = float(np.max(np.abs(np.linalg.eigvals(Ak)))) if kk else 0.0
+                obs = float(np.max(np.abs(np.linalg.eigvals(Ak - np.outer(L, Ck[0])))))
+                if obs > AW_SPEED_WARNING * own:
+                    warnings.warn(f"antiwindup: the observer's fastest pole ({obs:.3g} 1/s) "
+                                  f"is {obs / max(own, 1e-300):.0f} times the controller's "
+                                  f"({own:.3g} 1/s); such an observer can make IDAS's step "
+                                  f"collapse at the limiter: cap it with "
+                                  f"observer_antiwindup(..., max_pole=...)", UserWarning,
+                                  stacklevel=3)
         elif antiwindup is not None:
             raise ValueError("antiwindup: needs a controller (design is None)")
         big = 1e30  # an inactive limit
