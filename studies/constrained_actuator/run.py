@@ -35,14 +35,15 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import multiprocessing
 import sys
 import time
 import warnings
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import control as ct
 import numpy as np
-import scipy.linalg as sl
 from scipy.signal import lsim
 
 from casgla.control import (
@@ -55,7 +56,7 @@ from casgla.control import (
     simulate_saturated,
 )
 from casgla.control.constrained import _peak_rows, worst_case_peak, worst_peaks
-from casgla.control.norms import controller_matrices
+from casgla.control.norms import controller_matrices, energy_to_peak
 from casgla.gla.design import design, hinge_plant_row
 from casgla.gla.nonlinear import NonlinearLoop
 from casgla.gla.pipeline import GLACase, prepare
@@ -225,8 +226,9 @@ def _worst_input_check(d, c, dd, energy):
     en = float(np.trapezoid(np.sum(w * w, axis=1), tt))
     w = w * np.sqrt(energy / en)
     _, e, _ = lsim((A, B, Ce, De), w, tt)
-    W = sl.solve_continuous_lyapunov(A, -B @ B.T)
-    gram = float(np.sqrt(energy * (Ce @ W @ Ce.T)[0, 0]))
+    # the library's Gramian (Cholesky factor): a plain Lyapunov solve loses the diagonal to
+    # cancellation on the UAV's loops, whose slowest poles are near -1e-4 1/s
+    gram = float(np.sqrt(energy) * energy_to_peak((A, B, Ce, np.zeros((1, B.shape[1]))))[0])
     return {"gramian_peak": gram, "simulated_peak": float(np.max(np.abs(e))),
             "horizon_s": T, "dt_s": dt}
 
@@ -251,20 +253,89 @@ def _design_record(d, setup, energy):
             "gamma_unweighted": diag.get("gamma_unweighted")}
 
 
-def part_grid(setup, n_grid: int | tuple, out: Path, force: bool, resume: bool = False):
-    """The grid: ``n_grid`` points per axis, or the given fractions (a tuple)."""
+def _grid_point(setup, ref, Pe, open_s, aw, f: float, g: float, dm: float, rm: float) -> dict:
+    """One grid point: the three approaches at ``δ_max = dm``, ``δ̇_max = rm``."""
     E = setup.condition["gust_energy"]
     opts = setup.design_options
-    t0 = time.perf_counter()
-    ref = design(setup.rom, method=LMI(), **opts)
-    Pe = _eval_plant(ref, setup)
     K0 = ref.controller.system
+    pt = {"f": f, "g": g, "delta_max": dm, "rate_max": rm}
+    t1 = time.perf_counter()
+    try:
+        d = design(setup.rom, method=ConstrainedLMI(delta_max=dm, rate_max=rm,
+                                                    gust_energy=E,
+                                                    max_relax=MAX_RELAX), **opts)
+    except SynthesisError as exc:
+        pt["lmi_e2p"] = {"failed": str(exc)[:300]}
+        print(f"  ({f:.2f}, {g:.2f}) lmi_e2p: failed: {str(exc)[:120]}", flush=True)
+    else:
+        s = _simulate(Pe, d.controller.system, setup, delta_max=dm, rate_max=rm)
+        pt["lmi_e2p"] = {**_design_record(d, setup, E), **_figures(s, open_s),
+                         "worst_input": _limit_checks(d, E),
+                         "design_time_s": time.perf_counter() - t1}
+    t1 = time.perf_counter()
+    dw, rec = _weighted(ref, setup, Pe, dm, rm)
+    if dw is not None:
+        s = _simulate(Pe, dw.controller.system, setup, delta_max=dm, rate_max=rm)
+        rec.update(_figures(s, open_s))
+        wp = worst_peaks(dw.plant, dw.controller.system, ["delta", "delta_dot"],
+                         dw.plant.w, E)
+        rec["worst"] = {"delta": float(wp[0]), "delta_dot": float(wp[1])}
+    rec["design_time_s"] = time.perf_counter() - t1
+    pt["weighted"] = rec
+    for name in ("lmi_e2p", "weighted"):
+        r = pt[name]
+        if "tip_peak_reduction" in r:
+            print(f"  ({f:.2f}, {g:.2f}) {name}: gamma {r['gamma']:.4f}, tip peak "
+                  f"{100 * r['tip_peak_reduction']:.1f} %, {r['design_time_s']:.1f} s",
+                  flush=True)
+    for name, L in (("saturated", None), ("saturated_aw", aw)):
+        s = _simulate(Pe, K0, setup, delta_max=dm, rate_max=rm, aw=L)
+        pt[name] = {"gamma": ref.gamma, **_figures(s, open_s)}
+    return pt
+
+
+def _reference(setup):
+    """The unconstrained LMI design and what the grid measures against: ``(ref, Pe,
+    open_s, free, aw)`` (its evaluation plant, the open and closed ROM loops, the
+    anti-windup gain)."""
+    ref = design(setup.rom, method=LMI(), **setup.design_options)
+    Pe = _eval_plant(ref, setup)
     Kz = ct.ss(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1)),
                inputs=list(ref.plant.y), outputs=list(ref.plant.u))
     open_s = _simulate(Pe, Kz, setup)
-    free = _simulate(Pe, K0, setup)
+    free = _simulate(Pe, ref.controller.system, setup)
+    return ref, Pe, open_s, free, observer_antiwindup(ref.controller.system, weight=AW_WEIGHT)
+
+
+#: A grid worker's own setup and reference (built by _pool_init in each worker process).
+_POOL: dict = {}
+
+
+def _pool_init(model: str, gamma: float) -> None:
+    global CASE
+    warnings.simplefilter("ignore", UserWarning)
+    CASE = CASES[model]
+    setup = prepare(CASE, log=lambda *a, **k: None)
+    ref, Pe, open_s, _, aw = _reference(setup)
+    if not np.isclose(ref.gamma, gamma, rtol=1e-9):
+        raise RuntimeError(f"grid worker: reference gamma {ref.gamma} differs from the "
+                           f"parent's {gamma}")
+    _POOL.update(setup=setup, ref=ref, Pe=Pe, open_s=open_s, aw=aw)
+
+
+def _pool_point(fg: tuple[float, float, float, float]) -> dict:
+    s = _POOL
+    return _grid_point(s["setup"], s["ref"], s["Pe"], s["open_s"], s["aw"], *fg)
+
+
+def part_grid(setup, n_grid: int | tuple, out: Path, force: bool, resume: bool = False,
+              jobs: int = 1):
+    """The grid: ``n_grid`` points per axis, or the given fractions (a tuple); ``jobs``
+    worker processes (points are independent)."""
+    E = setup.condition["gust_energy"]
+    t0 = time.perf_counter()
+    ref, Pe, open_s, free, aw = _reference(setup)
     dp, rp = free.peak_delta, free.peak_rate
-    aw = observer_antiwindup(K0, weight=AW_WEIGHT)
     if isinstance(n_grid, tuple):
         fr = n_grid
     else:
@@ -287,46 +358,28 @@ def part_grid(setup, n_grid: int | tuple, out: Path, force: bool, resume: bool =
         done = {(p["f"], p["g"]) for p in old["points"]}
     print(f"reference LMI: gamma {ref.gamma:.4f}, 1-cos peaks delta {np.rad2deg(dp):.3f} deg, "
           f"rate {np.rad2deg(rp):.3f} deg/s ({time.perf_counter() - t0:.1f} s)", flush=True)
-    for f in fr:
-        for g in fr:
-            if (f, g) in done:
-                continue
-            dm, rm = f * dp, g * rp
-            pt = {"f": f, "g": g, "delta_max": dm, "rate_max": rm}
-            t1 = time.perf_counter()
-            try:
-                d = design(setup.rom, method=ConstrainedLMI(delta_max=dm, rate_max=rm,
-                                                            gust_energy=E,
-                                                            max_relax=MAX_RELAX), **opts)
-            except SynthesisError as exc:
-                pt["lmi_e2p"] = {"failed": str(exc)[:300]}
-                print(f"  ({f:.2f}, {g:.2f}) lmi_e2p: failed: {str(exc)[:120]}", flush=True)
-            else:
-                s = _simulate(Pe, d.controller.system, setup, delta_max=dm, rate_max=rm)
-                pt["lmi_e2p"] = {**_design_record(d, setup, E), **_figures(s, open_s),
-                                 "worst_input": _limit_checks(d, E),
-                                 "design_time_s": time.perf_counter() - t1}
-            t1 = time.perf_counter()
-            dw, rec = _weighted(ref, setup, Pe, dm, rm)
-            if dw is not None:
-                s = _simulate(Pe, dw.controller.system, setup, delta_max=dm, rate_max=rm)
-                rec.update(_figures(s, open_s))
-                wp = worst_peaks(dw.plant, dw.controller.system, ["delta", "delta_dot"],
-                                 dw.plant.w, E)
-                rec["worst"] = {"delta": float(wp[0]), "delta_dot": float(wp[1])}
-            rec["design_time_s"] = time.perf_counter() - t1
-            pt["weighted"] = rec
-            for name in ("lmi_e2p", "weighted"):
-                r = pt[name]
-                if "tip_peak_reduction" in r:
-                    print(f"  ({f:.2f}, {g:.2f}) {name}: gamma {r['gamma']:.4f}, tip peak "
-                          f"{100 * r['tip_peak_reduction']:.1f} %, {r['design_time_s']:.1f} s",
-                          flush=True)
-            for name, L in (("saturated", None), ("saturated_aw", aw)):
-                s = _simulate(Pe, K0, setup, delta_max=dm, rate_max=rm, aw=L)
-                pt[name] = {"gamma": ref.gamma, **_figures(s, open_s)}
-            res["points"].append(pt)
-            write_json(out / "grid.json", res, force=True)
+    todo = [(f, g, f * dp, g * rp) for f in fr for g in fr if (f, g) not in done]
+
+    def keep(pt):
+        res["points"].append(pt)
+        res["points"].sort(key=lambda q: (q["f"], q["g"]))
+        write_json(out / "grid.json", res, force=True)
+
+    if jobs <= 1:
+        for fg in todo:
+            keep(_grid_point(setup, ref, Pe, open_s, aw, *fg))
+    else:
+        # independent points in fresh worker processes, each building its own setup and
+        # reference (a forked copy of this process can deadlock on the locks of its
+        # BLAS and compiler threads); each result is saved as it comes, so --resume works
+        # as in a serial run
+        model = next(k for k, v in CASES.items() if v == CASE)
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_pool_init,
+                                 initargs=(model, float(ref.gamma))) as ex:
+            for fut in as_completed([ex.submit(_pool_point, fg) for fg in todo]):
+                keep(fut.result())
+        res["jobs"] = jobs
     res["wall_time_s"] = time.perf_counter() - t0
     write_json(out / "grid.json", res, force=True)
     return res
@@ -471,9 +524,13 @@ def main(argv=None) -> int:
                     choices=("lmi_e2p", "weighted", "saturated", "saturated_aw"),
                     help="nonlinear: approaches not run (e.g. saturated_aw, whose fast "
                          "observer can stall IDAS)")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="grid: worker processes (default 1; each takes one core)")
     ap.add_argument("--resume", action="store_true",
                     help="grid: keep the points of results/grid.json, compute the others")
     a = ap.parse_args(argv)
+    if a.jobs < 1:
+        ap.error(f"--jobs: at least 1 worker, got {a.jobs}")
     if a.grid < 2:
         ap.error(f"--grid: at least 2 points per axis, got {a.grid}")
     if a.fractions and not all(0 < f for f in a.fractions):
@@ -500,7 +557,7 @@ def main(argv=None) -> int:
     for p in parts:
         t0 = time.perf_counter()
         {"grid": lambda: part_grid(setup, tuple(a.fractions) if a.fractions else a.grid,
-                                   a.out, a.force, a.resume),
+                                   a.out, a.force, a.resume, a.jobs),
          "hinge": lambda: part_hinge(setup, a.out, a.force),
          "nonlinear": lambda: part_nonlinear(setup, a.out, a.force)}[p]()
         print(f"{p}: {time.perf_counter() - t0:.1f} s", flush=True)
