@@ -296,6 +296,23 @@ def test_observer_antiwindup_gain_and_saturated_loop(designs):
         observer_antiwindup(K0.system, weight=0.0)
 
 
+def test_constrained_time_budget_stops_the_relaxation(designs):
+    # the fixture's design needs a relaxation step (2 attempts); a budget spent by the
+    # first attempt keeps its verified controller, which still meets both limits, and says
+    # where it stopped
+    P, _, K1, _, dmax, rmax = designs
+    assert len(K1.diagnostics["relaxation"]) >= 2 and K1.diagnostics["budget_stop"] is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        K = synthesise(P, ConstrainedLMI(delta_max=dmax, rate_max=rmax, gust_energy=ENERGY,
+                                         time_budget=1e-6))
+    d = K.diagnostics
+    assert len(d["relaxation"]) == 1 and "time budget" in d["budget_stop"]
+    assert all(r.worst_peak <= r.limit for r in d["limits"])
+    with pytest.raises(ValueError, match=r"time_budget \[s\]"):
+        ConstrainedLMI(delta_max=dmax, rate_max=rmax, gust_energy=ENERGY, time_budget=0.0)
+
+
 def test_observer_antiwindup_pole_cap(designs):
     from casgla.control import observer_antiwindup
 

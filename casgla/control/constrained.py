@@ -323,6 +323,11 @@ class ConstrainedLMI:
     decay_rate : float
         Every closed-loop pole is kept left of ``-decay_rate`` [1/s] (an LMI constraint on
         the common Lyapunov matrix); >= 0. Default 0 (none).
+    time_budget : float or None
+        Wall time [s] after which no further relaxation step (nor the weighted fallback) is
+        started; > 0. The best verified design so far is returned (``diagnostics
+        ["budget_stop"]`` says where the search stopped), or, with none, the SynthesisError
+        says the budget ran out. None (default): no budget.
     """
 
     delta_max: float | None
@@ -338,6 +343,7 @@ class ConstrainedLMI:
     kappa: float = 1e8
     max_relax: int = 3
     decay_rate: float = 0.0
+    time_budget: float | None = None
     method: str = "constrained-lmi"
     _lmi: LMI = field(init=False, repr=False, compare=False)
     _alpha: list = field(default_factory=lambda: [0.0], init=False, repr=False,
@@ -360,6 +366,10 @@ class ConstrainedLMI:
                              f"{self.decay_rate}")
         if not (isinstance(self.max_relax, int) and self.max_relax >= 0):
             raise ValueError(f"max_relax [-]: must be an integer >= 0, got {self.max_relax}")
+        if self.time_budget is not None and not (np.isfinite(self.time_budget)
+                                                 and self.time_budget > 0):
+            raise ValueError(f"time_budget [s]: must be finite and > 0, got "
+                             f"{self.time_budget!r}")
         object.__setattr__(self, "_lmi", LMI(solver=self.solver, fallback="CVXOPT",
                                              margin=self.margin, kappa=self.kappa))
 
@@ -435,7 +445,17 @@ class ConstrainedLMI:
         good = None        # largest relaxation known to give a controller within the limits
         over = None        # smallest relaxation known to be infeasible or over the limits
         balanced = False
+        budget_stop = None
+
+        def over_budget() -> bool:
+            return (self.time_budget is not None
+                    and time.perf_counter() - t0 > self.time_budget)
+
         for it in range(self.max_relax + 3):
+            if it > 0 and over_budget():
+                budget_stop = (f"time budget {self.time_budget:g} s spent after {it} "
+                               f"attempt(s) ({time.perf_counter() - t0:.1f} s)")
+                break
             res = self._attempt(sc, T, base, relax, b0, rows, drows, lims, log,
                                 first=not balanced)
             history.append({"relax": relax.tolist(), **{k: v for k, v in res.items()
@@ -481,19 +501,25 @@ class ConstrainedLMI:
                 relax = relax * 2.0  # the certificate is conservative: a looser one may do
             else:
                 break
-        diag.update({"relaxation": history, "log": log})
-        if best is None and any(h["status"] == "failed" for h in history):
+        diag.update({"relaxation": history, "log": log, "budget_stop": budget_stop})
+        if budget_stop is None and over_budget():
+            budget_stop = (f"time budget {self.time_budget:g} s spent "
+                           f"({time.perf_counter() - t0:.1f} s): no weighted fallback")
+            diag["budget_stop"] = budget_stop
+        if best is None and budget_stop is None and any(h["status"] == "failed"
+                                                        for h in history):
             # numerical failures (not a certified infeasibility): the weighted route
             fb = self._weighted_fallback(plant, sub, b0, gusts, perf, specs, rows, drows,
                                          lims, diag, t0)
             if fb is not None:
                 return fb
         if best is None:
+            why = (f"the {budget_stop}" if budget_stop is not None else
+                   "the limits are infeasible, or too tight for the common Lyapunov "
+                   "certificate; see docs/control.md, 'Constrained design'")
             raise SynthesisError(
                 "constrained-lmi: no verified controller meets the limits "
-                f"{dict(zip(names, lims.tolist(), strict=True))} (the limits are infeasible, "
-                f"or too tight for the common Lyapunov certificate; see docs/control.md, "
-                f"'Constrained design'): {log[-3:]}", diag)
+                f"{dict(zip(names, lims.tolist(), strict=True))} ({why}): {log[-3:]}", diag)
         p = best["peaks"]
         reports = [LimitReport(s, float(lim), float(pk), bool(pk >= 0.98 * lim or u >= 0.98))
                    for s, lim, pk, u in zip(names, lims, p, best["bound_use"], strict=True)]
