@@ -21,8 +21,9 @@ they should never engage). Parts:
   worst-input check of the energy-to-peak bound;
 * ``hinge``: hinge-moment limits (``ConstrainedLMI`` with the hinge bound alone);
 * ``nonlinear``: selected grid points on the full nonlinear model (IDAS, the limiter of
-  :mod:`casgla.gla.nonlinear`, the same anti-windup gain for ``saturated_aw``): limits
-  never exceeded, none latched, reductions vs ROM; a run that fails is recorded.
+  :mod:`casgla.gla.nonlinear`; for ``saturated_aw`` the observer with its poles capped at
+  ``AW_POLE_CAP`` times the controller's, on the nonlinear model and its ROM alike):
+  limits never exceeded, none latched, reductions vs ROM; a run that fails is recorded.
 
 Usage: ``python studies/constrained_actuator/run.py [--part grid|hinge|nonlinear]
 [--grid N | --fractions F ...] [--model patil_wing|uav] [--points F,G ...] [--skip NAME ...]
@@ -74,6 +75,12 @@ MAX_RELAX = 1
 SKIP: frozenset = frozenset()
 #: Anti-windup weight (observer_antiwindup): 1, its scale-invariant default, not tuned.
 AW_WEIGHT = 1.0
+#: The nonlinear part caps the observer's poles at this multiple of the controller's
+#: fastest pole (observer_antiwindup max_pole): at weight 1 the observer is ~100 times
+#: faster than the controller and IDAS's step collapses at the limiter at some points
+#: ((0.25, 1.0) in one run, (0.7, 0.7) in another; docs/performance.md). The ROM grid
+#: keeps weight 1 (its hard-limiter ODE has no such trouble).
+AW_POLE_CAP = 10.0
 #: The study's plants: the clamped Patil wing (default) and the free-flying UAV of the
 #: main job (halved mesh, the paper's 1-cos gust of 14 % of U, flat design gust, K_c = 1).
 CASES = {"patil_wing": GLACase(model="patil_wing", elements_scale=0.5,
@@ -434,8 +441,12 @@ def part_nonlinear(setup, out: Path, force: bool):
     free = _simulate(Pe, ref.controller.system, setup)
     dp, rp = free.peak_delta, free.peak_rate
     fld, tt, _ = setup.gusts["one_minus_cosine"]
-    aw = observer_antiwindup(ref.controller.system, weight=AW_WEIGHT)
-    res = {"points": [], "aw_weight": AW_WEIGHT}
+    Ak = np.asarray(ref.controller.system.A)
+    cap = AW_POLE_CAP * float(np.max(np.abs(np.linalg.eigvals(Ak))))
+    aw = observer_antiwindup(ref.controller.system, weight=AW_WEIGHT, max_pole=cap)
+    res = {"points": [], "aw_weight": AW_WEIGHT, "aw_max_pole": cap,
+           "aw_fastest_pole": float(np.max(np.abs(np.linalg.eigvals(
+               Ak - np.outer(aw, np.asarray(ref.controller.system.C)[0])))))}
     designs = {}
     for f, g in NONLINEAR_POINTS:
         dm, rm = f * dp, g * rp
