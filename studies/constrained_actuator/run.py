@@ -27,7 +27,7 @@ they should never engage). Parts:
 
 Usage: ``python studies/constrained_actuator/run.py [--part grid|hinge|nonlinear]
 [--grid N | --fractions F ...] [--model patil_wing|uav] [--points F,G ...] [--skip NAME ...]
-[--force]`` (results in
+[--jobs N] [--resume] [--force]`` (results in
 ``studies/constrained_actuator/results/``, the UAV's in ``results/uav/``).
 """
 
