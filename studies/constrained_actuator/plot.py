@@ -204,6 +204,30 @@ def nonlinear_table(res: dict) -> str:
     return "\n".join(lines)
 
 
+def hinge_table(res: dict) -> str:
+    """Markdown table of the hinge-limit designs (``hinge.json``)."""
+    ref = res["reference"]
+    lines = [f"Unconstrained worst-case hinge peak {ref['hinge_worst']:.4f} N·m (worst-input "
+             f"simulation {ref['hinge_worst_input']['simulated_peak']:.4f}), γ "
+             f"{ref['gamma']:.4f}.", "",
+             "| H_max / worst | H_max [N·m] | γ | worst-case hinge [N·m] (slack) | "
+             "worst-input sim. | 1-cos hinge peak [N·m] | tip peak / RMS / root red. % | "
+             "design [s] |", "|" + "---|" * 8]
+    for p in res["points"]:
+        if "gamma" not in p:
+            lines.append(f"| {p['fraction']} | {p['hinge_max']:.4f} | failed: "
+                         f"{p.get('failed', '')[:80]} |" + " |" * 5)
+            continue
+        lim = next(r for r in p["limits"] if r["output"] == "hinge_moment")
+        lines.append(
+            f"| {p['fraction']} | {p['hinge_max']:.4f} | {p['gamma']:.4g} | "
+            f"{lim['worst_peak']:.4f} ({100 * lim['slack']:.1f} %) | "
+            f"{p['worst_input']['simulated_peak']:.4f} | {p['hinge_peak']:.5f} | "
+            f"{100 * p['tip_peak_reduction']:.1f} / {100 * p['tip_rms_reduction']:.1f} / "
+            f"{100 * p['root_peak_reduction']:.1f} | {p['design_time_s']:.0f} |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--results", type=Path, default=HERE / "results")
@@ -222,8 +246,10 @@ def main(argv=None) -> int:
     if tabled:
         print(nonlinear_table(json.loads((a.results / "nonlinear.json").read_text())))
     if (a.results / "hinge.json").exists():
-        done.append(plot_hinge(json.loads((a.results / "hinge.json").read_text()),
-                               a.results / "hinge.png"))
+        hinge = json.loads((a.results / "hinge.json").read_text())
+        if a.table:
+            print(hinge_table(hinge))
+        done.append(plot_hinge(hinge, a.results / "hinge.png"))
     if not done and not tabled:
         print(f"no results in {a.results}", file=sys.stderr)
         return 1

@@ -27,7 +27,7 @@ they should never engage). Parts:
 
 Usage: ``python studies/constrained_actuator/run.py [--part grid|hinge|nonlinear]
 [--grid N | --fractions F ...] [--model patil_wing|uav] [--points F,G ...] [--skip NAME ...]
-[--jobs N] [--resume] [--force]`` (results in
+[--hinge-fractions H ...] [--jobs N] [--resume] [--force]`` (results in
 ``studies/constrained_actuator/results/``, the UAV's in ``results/uav/``).
 """
 
@@ -392,7 +392,7 @@ def part_grid(setup, n_grid: int | tuple, out: Path, force: bool, resume: bool =
     return res
 
 
-def part_hinge(setup, out: Path, force: bool):
+def part_hinge(setup, out: Path, force: bool, fractions: tuple = HINGE_FRACTIONS):
     E = setup.condition["gust_energy"]
     opts = setup.design_options
     ref = design(setup.rom, method=LMI(), **opts)
@@ -409,7 +409,7 @@ def part_hinge(setup, out: Path, force: bool):
                          **_figures(free, open_s)}, "points": []}
     # the flap limits far away (10x the reference worst-case peaks): only the hinge bound
     big = 10.0
-    for h in HINGE_FRACTIONS:
+    for h in fractions:
         t1 = time.perf_counter()
         strat = ConstrainedLMI(delta_max=big, rate_max=None, gust_energy=E)
         try:
@@ -535,11 +535,16 @@ def main(argv=None) -> int:
                     choices=("lmi_e2p", "weighted", "saturated", "saturated_aw"),
                     help="nonlinear: approaches not run (e.g. saturated_aw, whose fast "
                          "observer can stall IDAS)")
+    ap.add_argument("--hinge-fractions", nargs="+", type=float, metavar="H",
+                    help="hinge: limits as fractions of the unconstrained worst-case hinge "
+                         "peak (default 0.3 0.6)")
     ap.add_argument("--jobs", type=int, default=1,
                     help="grid: worker processes (default 1; each takes one core)")
     ap.add_argument("--resume", action="store_true",
                     help="grid: keep the points of results/grid.json, compute the others")
     a = ap.parse_args(argv)
+    if a.hinge_fractions and not all(h > 0 for h in a.hinge_fractions):
+        ap.error(f"--hinge-fractions: need fractions > 0, got {a.hinge_fractions}")
     if a.jobs < 1:
         ap.error(f"--jobs: at least 1 worker, got {a.jobs}")
     if a.grid < 2:
@@ -569,7 +574,8 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         {"grid": lambda: part_grid(setup, tuple(a.fractions) if a.fractions else a.grid,
                                    a.out, a.force, a.resume, a.jobs),
-         "hinge": lambda: part_hinge(setup, a.out, a.force),
+         "hinge": lambda: part_hinge(setup, a.out, a.force,
+                                     tuple(a.hinge_fractions or HINGE_FRACTIONS)),
          "nonlinear": lambda: part_nonlinear(setup, a.out, a.force)}[p]()
         print(f"{p}: {time.perf_counter() - t0:.1f} s", flush=True)
     return 0
