@@ -51,6 +51,7 @@ from casgla.beam.rotations import (
 # J (9, column-major), sqrt(beta_f), sqrt(beta_m). See :func:`element_properties`.
 N_PROP = 1 + 9 + 36 + 1 + 3 + 9 + 2
 N_ENV = 9  # v_B (3), omega_B (3), g_B (3), body axes
+_SQRT_BETA_F, _SQRT_BETA_M = N_PROP - 2, N_PROP - 1  # damping entries of the vector
 _GAUSS = ((0.5 - 0.5 / np.sqrt(3.0), 0.5), (0.5 + 0.5 / np.sqrt(3.0), 0.5))
 
 
@@ -109,7 +110,7 @@ def dissipation(eps, qe, qde, prop):
     """
     L0, _, C, _, _, _ = unpack(prop)
     eps_dot = ca.jtimes(eps, qe, qde)
-    s = ca.vertcat(prop[59] * eps_dot[0:3], prop[60] * eps_dot[3:6])
+    s = ca.vertcat(prop[_SQRT_BETA_F] * eps_dot[0:3], prop[_SQRT_BETA_M] * eps_dot[3:6])
     D = 0.5 * L0 * ca.dot(s, C @ s)
     return D, ca.gradient(D, qde)
 

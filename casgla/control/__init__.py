@@ -33,6 +33,7 @@ from casgla.control.plant import (
 from casgla.control.riccati import Hinfsyn, Riccati
 from casgla.control.simulate import (
     SaturatedSimulation,
+    antiwindup_speeds,
     observer_antiwindup,
     one_minus_cosine,
     one_minus_cosine_energy,
@@ -45,6 +46,7 @@ __all__ = [
     "LMI", "ConstrainedLMI", "LimitReport", "WeightedLimits", "worst_case_peak",
     "worst_peaks",
     "SaturatedSimulation", "one_minus_cosine", "one_minus_cosine_energy", "simulate_saturated",
+    "antiwindup_speeds",
     "observer_antiwindup",
     "Controller", "GeneralisedPlant", "Hinfsyn", "Riccati", "SynthesisError",
     "VerificationError", "closed_loop", "energy_to_peak", "generalised_plant", "gla_plant",

@@ -116,6 +116,19 @@ class SaturatedSimulation:
         return float(np.mean(self.limited))
 
 
+def antiwindup_speeds(controller: ct.StateSpace, L) -> tuple[float, float]:
+    """Fastest pole magnitudes [1/s] ``(observer, controller)``: of ``A_K - L C_K`` and of
+    ``A_K`` (0 for a static controller), for a single-output controller and anti-windup
+    gains ``L`` (n_K,)."""
+    A = np.asarray(controller.A, dtype=float)
+    C = np.asarray(controller.C, dtype=float)
+    if not A.size:
+        return 0.0, 0.0
+    L = np.asarray(L, dtype=float).ravel()
+    return (float(np.max(np.abs(np.linalg.eigvals(A - np.outer(L, C[0]))))),
+            float(np.max(np.abs(np.linalg.eigvals(A)))))
+
+
 def observer_antiwindup(controller: ct.StateSpace, *, weight: float = 1.0,
                         max_pole: float | None = None) -> np.ndarray:
     """Observer-type anti-windup gain ``L`` of a single-output controller (Åström &
@@ -174,20 +187,20 @@ def observer_antiwindup(controller: ct.StateSpace, *, weight: float = 1.0,
         return L
 
     def fastest(L: np.ndarray) -> float:
-        return float(np.max(np.abs(np.linalg.eigvals(A - np.outer(L, C)))))
+        return antiwindup_speeds(controller, L)[0]
 
     L = gain(weight)
     if max_pole is None or fastest(L) <= max_pole:
         return L
-    own = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    own = antiwindup_speeds(controller, L)[1]
     if not (np.isfinite(max_pole) and max_pole > own):
         raise ValueError(f"max_pole [1/s]: must exceed the controller's fastest pole "
                          f"{own:.4g} 1/s (the observer's limit as the gain vanishes), got "
                          f"{max_pole!r}")
     # bisection on log(weight): the poles slow down as the weight grows
-    lo, hi = np.log(weight), np.log(weight)
+    lo = hi = np.log(weight)
     for _ in range(60):
-        hi += np.log(10.0)
+        lo, hi = hi, hi + np.log(10.0)
         if fastest(gain(np.exp(hi))) <= max_pole:
             break
     else:

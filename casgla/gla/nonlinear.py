@@ -47,6 +47,7 @@ from collections.abc import Mapping
 import casadi as ca
 import numpy as np
 
+from casgla.control.simulate import antiwindup_speeds
 from casgla.dae import IDAS, wrapped_dae
 from casgla.gla.design import GLADesign
 from casgla.gla.response import GLAResponse
@@ -272,8 +273,7 @@ class NonlinearLoop:
                     raise ValueError(f"antiwindup: need {kk} finite gains (one per "
                                      f"controller state), got {L.size}")
                 Lp[:kk] = L
-                own = float(np.max(np.abs(np.linalg.eigvals(Ak)))) if kk else 0.0
-                obs = float(np.max(np.abs(np.linalg.eigvals(Ak - np.outer(L, Ck[0])))))
+                obs, own = antiwindup_speeds(design.controller.system, L)
                 if obs > AW_SPEED_WARNING * own:
                     warnings.warn(f"antiwindup: the observer's fastest pole ({obs:.3g} 1/s) "
                                   f"is {obs / max(own, 1e-300):.0f} times the controller's "

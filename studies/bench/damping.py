@@ -129,7 +129,7 @@ def stall() -> list[dict]:
 
 
 def _stall_one(base, beta_f: float, beta_m: float, weight: float, cap: float | None) -> dict:
-    from casgla.control import Riccati, observer_antiwindup
+    from casgla.control import Riccati, antiwindup_speeds, observer_antiwindup
     from casgla.gla import design, modal_model
     from casgla.gla.nonlinear import NonlinearLoop
     from casgla.gust import GustField, OneMinusCosine
@@ -149,12 +149,11 @@ def _stall_one(base, beta_f: float, beta_m: float, weight: float, cap: float | N
                        surface=d.surface, rtol=1e-6, atol=1e-8)
     dmax = 0.5 * np.max(np.abs(nl.run(t, d, gust=f, hinge=False).delta))
     K = d.controller.system
-    own = float(np.max(np.abs(np.linalg.eigvals(np.asarray(K.A)))))
+    own = antiwindup_speeds(K, np.zeros(K.nstates))[1]
     L = observer_antiwindup(K, weight=weight, max_pole=None if cap is None else cap * own)
     rec = {"beta_force": beta_f, "beta_moment": beta_m, "aw_weight": weight,
            "max_pole_over_controller": cap, "controller_fastest_pole": own,
-           "aw_fastest_pole": float(np.max(np.abs(np.linalg.eigvals(
-               np.asarray(K.A) - np.outer(L, np.asarray(K.C)[0])))))}
+           "aw_fastest_pole": antiwindup_speeds(K, L)[0]}
     w0 = time.perf_counter()
     try:
         r = nl.run(t, d, gust=f, delta_max=dmax, antiwindup=L, hinge=False)

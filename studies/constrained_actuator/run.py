@@ -51,6 +51,7 @@ from casgla.control import (
     LMI,
     ConstrainedLMI,
     SynthesisError,
+    antiwindup_speeds,
     observer_antiwindup,
     one_minus_cosine,
     plant_from_matrices,
@@ -441,12 +442,11 @@ def part_nonlinear(setup, out: Path, force: bool):
     free = _simulate(Pe, ref.controller.system, setup)
     dp, rp = free.peak_delta, free.peak_rate
     fld, tt, _ = setup.gusts["one_minus_cosine"]
-    Ak = np.asarray(ref.controller.system.A)
-    cap = AW_POLE_CAP * float(np.max(np.abs(np.linalg.eigvals(Ak))))
-    aw = observer_antiwindup(ref.controller.system, weight=AW_WEIGHT, max_pole=cap)
+    K0 = ref.controller.system
+    cap = AW_POLE_CAP * antiwindup_speeds(K0, np.zeros(K0.nstates))[1]
+    aw = observer_antiwindup(K0, weight=AW_WEIGHT, max_pole=cap)
     res = {"points": [], "aw_weight": AW_WEIGHT, "aw_max_pole": cap,
-           "aw_fastest_pole": float(np.max(np.abs(np.linalg.eigvals(
-               Ak - np.outer(aw, np.asarray(ref.controller.system.C)[0])))))}
+           "aw_fastest_pole": antiwindup_speeds(K0, aw)[0]}
     designs = {}
     for f, g in NONLINEAR_POINTS:
         dm, rm = f * dp, g * rp
