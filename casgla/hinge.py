@@ -70,7 +70,8 @@ def hinge_moment_function(system, *, differentiable: bool = False) -> ca.Functio
 
 
 def hinge_moment_series(system, par: np.ndarray, X: np.ndarray, U: np.ndarray,
-                        WG: np.ndarray, function: ca.Function | None = None) -> np.ndarray:
+                        WG: np.ndarray, function: ca.Function | None = None, *,
+                        Z: np.ndarray | None = None) -> np.ndarray:
     """Hinge moments (nt, n_surfaces) [N m] along a trajectory of the full model.
 
     Parameters
@@ -85,9 +86,17 @@ def hinge_moment_series(system, par: np.ndarray, X: np.ndarray, U: np.ndarray,
         Gust velocity at each strip [m/s].
     function : casadi.Function, optional
         :func:`hinge_moment_function` of ``system`` (built if not given).
+    Z : ndarray (nt, n_z), optional
+        The accelerations of the integrator that produced ``X`` (its algebraic states).
 
-    The accelerations are the consistent ones (:meth:`AssembledDAE.consistent_z`, one
-    sparse solve per sample).
+    Without ``Z`` the accelerations are the consistent ones (:meth:`AssembledDAE.consistent_z`,
+    one sparse Jacobian and solve per sample). With it, one mapped evaluation: the
+    integrator's accelerations are its Newton solution of the same algebraic equation.
+    The two differ only where the state carries the unresolved, tolerance-sized residue
+    of the beam's stiff shear/rotary modes, whose consistent accelerations are large
+    (omega^2 times the residue) but which BDF damps. The hinge moments differ by
+    integration error, which falls with the tolerance (measured on the Patil wing: 1.4e-3
+    of the increment's peak at rtol 1e-5, 2.3e-4 at 1e-6; tests/test_gla.py).
     """
     asm = system.assembled
     f = function or hinge_moment_function(system)
@@ -96,10 +105,18 @@ def hinge_moment_series(system, par: np.ndarray, X: np.ndarray, U: np.ndarray,
     if U.shape[0] != nt or WG.shape[0] != nt:
         raise ValueError(f"X, U, WG: need the same number of samples, got {X.shape[0]}, "
                          f"{U.shape[0]}, {WG.shape[0]}")
-    out = np.empty((nt, len(system.surface_names)))
-    for i in range(nt):
-        z = asm.consistent_z(X[i], U[i], WG[i], par)
-        out[i] = np.asarray(f(X[i], z, U[i], WG[i], par)).ravel()
+    if Z is not None:
+        Z = np.atleast_2d(np.asarray(Z, dtype=float))
+        if Z.shape != (nt, asm.layout.n_z):
+            raise ValueError(f"Z: need shape ({nt}, {asm.layout.n_z}) (samples, "
+                             f"accelerations), got {Z.shape}")
+        P = np.repeat(np.asarray(par, dtype=float).reshape(-1, 1), nt, axis=1)
+        out = np.asarray(f.map(nt)(X.T, Z.T, U.T, WG.T, P)).T
+    else:
+        out = np.empty((nt, len(system.surface_names)))
+        for i in range(nt):
+            z = asm.consistent_z(X[i], U[i], WG[i], par)
+            out[i] = np.asarray(f(X[i], z, U[i], WG[i], par)).ravel()
     if not np.all(np.isfinite(out)):
         raise ValueError("hinge moments: non-finite values along the trajectory")
     return out

@@ -168,6 +168,38 @@ def test_small_gust_nonlinear_matches_full_linear(wing, loop):
     assert m.tip_peak_reduction > 0.1  # the controller does alleviate
 
 
+def test_nonlinear_hinge_moment_from_idas_accelerations(wing, loop):
+    """The loop's hinge moments use IDAS's accelerations; recomputed with the consistent
+    accelerations of each output state (one sparse solve per sample) they agree to the
+    integration accuracy."""
+    from casgla.hinge import hinge_moment_series
+
+    _, _, _, _, _, d = wing
+    t, f, nl = loop
+    t = t[:201]
+    r = nl.run(t, d, gust=f)
+    p = nl._params(d, f, None, None, None, None)
+    lay = nl.system.assembled.layout
+    X0 = np.concatenate([nl.eq.x, np.zeros(2 + nl.order)])
+    z0 = nl.system.assembled.consistent_z(nl.eq.x, nl.eq.u, np.zeros(lay.n_strips),
+                                          nl.eq.par)
+    res = nl._idas.run(t, X0, z0, p)
+    uu, ww = nl._inputs.map(t.size)(t, res.x.T, np.repeat(p[:, None], t.size, axis=1))
+    H = hinge_moment_series(nl.system, nl.eq.par, res.x[:, :lay.n_x], np.asarray(uu).T,
+                            np.asarray(ww).T)[:, d.surface]
+    h = r.outputs["hinge_moment"] + H[0]
+    # IDAS solves the algebraic equation to its Newton tolerance at its steps and
+    # interpolates between them; the accelerations enter the hinge moment through the
+    # apparent mass only. The difference is integration error: measured on this wing
+    # 1.4e-3 of the increment's peak at rtol 1e-5 and 2.3e-4 at rtol 1e-6 (it falls with
+    # the tolerance). 1e-3 at rtol 1e-6 is a 4x margin, far below the 2 % budget above
+    s = np.max(np.abs(H - H[0]))
+    assert s > 0 and np.max(np.abs(h - H)) < 1e-3 * s
+    with pytest.raises(ValueError, match="Z: need shape"):
+        hinge_moment_series(nl.system, nl.eq.par, res.x[:2, :lay.n_x], np.asarray(uu).T[:2],
+                            np.asarray(ww).T[:2], Z=np.zeros((2, 1)))
+
+
 def test_nonlinear_flap_limits_are_respected(wing, loop):
     _, _, _, _, _, d = wing
     t, f, nl = loop

@@ -213,7 +213,13 @@ class NonlinearLoop:
         self._aux = ca.Function("aux", [t, X, p], [y, d_rate, d_acc * phi_d, wg[0], u_cmd])
         # the wing's inputs and gust per sample, for the hinge moments (casgla.hinge)
         self._inputs = ca.Function("inputs", [t, X, p], [u_f, wg])
-        self._hinge_fn = None
+        # everything a run reports, per output sample, in one function: one conversion
+        # of the trajectory and one mapped call (each conversion of a 1000 x 500
+        # trajectory to CasADi costs ~50 ms, more than the function)
+        self._post_args = (t, X, z, p, x, u_f, wg, P["par"])
+        self._post_fn: ca.Function | None = None
+        self._post_maps: dict[int, ca.Function] = {}
+        self._H0: float | None = None
         self.rtol, self.atol, self.max_step = rtol, atol, max_step
 
     # ----------------------------------------------------------------------------------
@@ -308,8 +314,7 @@ class NonlinearLoop:
         module docstring (None: none).
 
         ``hinge``: add ``outputs["hinge_moment"]``, the driven surface's hinge-moment
-        increment [N m] (one consistent-acceleration solve per output sample:
-        :func:`casgla.hinge.hinge_moment_series`).
+        increment [N m] (with IDAS's accelerations: :func:`casgla.hinge.hinge_moment_series`).
 
         Raises
         ------
@@ -336,37 +341,55 @@ class NonlinearLoop:
             raise RuntimeError(f"the nonlinear GLA loop failed: {exc}") from exc
         wall = time.perf_counter() - w0
         nx = lay.n_x
-        aux = self._aux.map(t.size)(t, res.x.T, np.repeat(p[:, None], t.size, axis=1))
-        y, rate_f, acc_f, wg_first, _ = (np.asarray(a).ravel() for a in aux)
+        vals = [np.asarray(v).ravel() for v in
+                self._post(t.size)(t, ca.DM(res.x.T), ca.DM(res.z.T),
+                                   np.repeat(p[:, None], t.size, axis=1))]
+        y, rate_f, acc_f, wg_first, _ = vals[:5]
         eq = self.eq
-        series = {nm: o.series(res.x[:, :nx], eq.par) - o.value(eq.x, eq.par)
-                  for nm, o in self.outputs.items()}
+        series = {nm: v - o.value(eq.x, eq.par)
+                  for (nm, o), v in zip(self.outputs.items(), vals[5:], strict=False)}
         extra: Mapping[str, np.ndarray] = {nm: v for nm, v in series.items()
                                            if nm not in ("tip_z", "root_moment")}
         extra = dict(extra)
         if hinge:
-            extra["hinge_moment"] = self._hinge(t, res.x, p)
+            H = vals[-1]
+            if not np.all(np.isfinite(H)):
+                raise ValueError("hinge moments: non-finite values along the trajectory")
+            extra["hinge_moment"] = H - self._hinge0()
         stats = dict(res.stats)
         return GLAResponse(t, series["tip_z"], series["root_moment"], res.x[:, nx], rate_f,
                            acc_f, wg_first, "nonlinear", design is not None, wall, stats,
                            outputs=extra, rate_state=res.x[:, nx + 1])
 
+    def _post(self, nt: int) -> ca.Function:
+        """``(t, X, z, p) -> (y, rate, acc, wg_0, u_cmd, outputs..., H)`` mapped over
+        ``nt`` samples: the auxiliary signals, every output of the model (absolute) and the
+        driven surface's hinge moment [N m] with IDAS's accelerations
+        (:func:`casgla.hinge.hinge_moment_series`)."""
+        if self._post_fn is None:
+            from casgla.hinge import hinge_moment_function
 
-    def _hinge(self, t: np.ndarray, Xs: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """Hinge-moment increment of the driven surface from the equilibrium [N m] along the
-        loop's trajectory (consistent accelerations, :func:`casgla.hinge.hinge_moment_series`)."""
-        from casgla.hinge import hinge_moment_function, hinge_moment_series
+            t, X, z, p, x, u_f, wg, par = self._post_args
+            aux = self._aux(t, X, p)
+            outs = [o.function(x, par) for o in self.outputs.values()]
+            H = hinge_moment_function(self.system)(x, z, u_f, wg, par)[self.surface]
+            self._post_fn = ca.Function("post", [t, X, z, p], [*aux, *outs, H])
+        if nt not in self._post_maps:
+            self._post_maps = {nt: self._post_fn.map(nt)}  # one grid at a time
+        return self._post_maps[nt]
 
-        if self._hinge_fn is None:
-            self._hinge_fn = hinge_moment_function(self.system)
-        nx = self.system.assembled.layout.n_x
-        uu, ww = self._inputs.map(t.size)(t, Xs.T, np.repeat(p[:, None], t.size, axis=1))
-        U, W = np.asarray(uu).T, np.asarray(ww).T
-        eq = self.eq
-        H = hinge_moment_series(self.system, eq.par, Xs[:, :nx], U, W, self._hinge_fn)
-        H0 = hinge_moment_series(self.system, eq.par, eq.x[None, :], eq.u[None, :],
-                                 np.zeros((1, W.shape[1])), self._hinge_fn)
-        return H[:, self.surface] - H0[0, self.surface]
+    def _hinge0(self) -> float:
+        """The driven surface's hinge moment at the equilibrium [N m] (consistent
+        accelerations)."""
+        if self._H0 is None:
+            from casgla.hinge import hinge_moment_series
+
+            eq = self.eq
+            ns = self.system.assembled.layout.n_strips
+            self._H0 = float(hinge_moment_series(self.system, eq.par, eq.x[None, :],
+                                                 eq.u[None, :], np.zeros((1, ns)))[0,
+                                                                                   self.surface])
+        return self._H0
 
 
 def simulate_nonlinear(system: AeroelasticSystem, eq: Equilibrium, t: np.ndarray,
