@@ -206,9 +206,30 @@ def wrapped_dae(inner, *, t: ca.MX, X: ca.MX, z: ca.MX, p: ca.MX, x, u, wg, par,
         raise ValueError(f"extra_ode: {n_extra} rates needed, got {extra_ode.numel()}")
     ode_m, alg_m = inner.residual(x, z, u, wg, par)
     uu = ca.MX.sym("u", 0)
-    return ca.Function(name, [t, X, z, p, uu],
-                       [ca.vertcat(ode_m, extra_ode), alg_m, ca.MX(0, 1), ca.MX(0, 1)],
-                       ["t", "x", "z", "p", "u"], ["ode", "alg", "quad", "zero"])
+    ins, in_names = [t, X, z, p, uu], ["t", "x", "z", "p", "u"]
+    outs = [ca.vertcat(ode_m, extra_ode), alg_m, ca.MX(0, 1), ca.MX(0, 1)]
+    out_names = ["ode", "alg", "quad", "zero"]
+    # The DAE's own Jacobian, by the chain rule through the model's assembled one. IDAS
+    # differentiates its DAE in forward mode with one direction per state (the body's
+    # dense rows and columns leave nothing to colour); without this Jacobian every
+    # direction passes every node of the outer graph (18k operations per Jacobian on the
+    # UAV, 3k with it; IDAS builds on a call of this function, :meth:`IDAS.integrator`)
+    nx = inner.layout.n_x
+    J = inner.jacobian(x, z, u, wg, par)   # d(ode_m, alg_m) / d(x, z, u, wg)
+    V = ca.vertcat(x, z, u, wg)            # the model's arguments, outer expressions
+    blocks, bnames = [], []
+    for o, (out, onm) in enumerate(zip(outs, out_names, strict=True)):
+        for a, anm in zip(ins, in_names, strict=True):
+            if o > 1 or a.numel() == 0:
+                blocks.append(ca.MX(out.numel(), a.numel()))
+            else:
+                blk = ca.mtimes(J[:nx, :] if o == 0 else J[nx:, :], ca.jacobian(V, a))
+                blocks.append(ca.vertcat(blk, ca.jacobian(extra_ode, a)) if o == 0 else blk)
+            bnames.append(f"jac_{onm}_{anm}")
+    osyms = [ca.MX.sym(nm, out.sparsity()) for out, nm in zip(outs, out_names, strict=True)]
+    cj = ca.Function(f"jac_{name}", ins + osyms, blocks, in_names + out_names, bnames)
+    return ca.Function(name, ins, outs, in_names, out_names,
+                       {"custom_jacobian": cj, "jac_penalty": 0, "never_inline": True})
 
 
 class IDAS:
@@ -244,9 +265,20 @@ class IDAS:
                hash(t_grid.tobytes()))
         if key not in self._cache:
             self._cache.clear()  # one grid at a time: integrators hold IDAS memory
-            self._cache[key] = ca.integrator(self.name, "idas", self.dae, float(t_grid[0]),
-                                             t_grid[1:].tolist(), self._opts())
+            self._cache[key] = ca.integrator(self.name, "idas", self._expressions(),
+                                             float(t_grid[0]), t_grid[1:].tolist(),
+                                             self._opts())
         return self._cache[key]
+
+    def _expressions(self) -> dict:
+        """The DAE as expressions of one call of :attr:`dae`: IDAS then differentiates the
+        call, through the function's own Jacobian (given as a function, IDAS works on its
+        inlined graph and ignores it)."""
+        f = self.dae
+        t, x = ca.MX.sym("t"), ca.MX.sym("x", f.sparsity_in(1))
+        z, p = ca.MX.sym("z", f.sparsity_in(2)), ca.MX.sym("p", f.sparsity_in(3))
+        ode, alg, *_ = f(t, x, z, p, ca.MX(f.sparsity_in(4)))
+        return {"t": t, "x": x, "z": z, "p": p, "ode": ode, "alg": alg}
 
     def _opts(self) -> dict:
         # the step cap as it is now (a module setting a caller may change)

@@ -200,6 +200,41 @@ def test_nonlinear_hinge_moment_from_idas_accelerations(wing, loop):
                             np.asarray(ww).T[:2], Z=np.zeros((2, 1)))
 
 
+def test_loop_dae_jacobian_matches_central_differences(wing, loop):
+    """IDAS differentiates the loop's DAE through its own Jacobian (the chain rule through
+    the model's assembled one, casgla.dae.wrapped_dae): it must be the derivative of the
+    residual, controller and actuator rows included."""
+    import casadi as ca
+
+    _, _, _, _, _, d = wing
+    t, f, nl = loop
+    e = nl._idas._expressions()
+    xz = ca.vertcat(e["x"], e["z"])
+    F = ca.vertcat(e["ode"], e["alg"])
+    args = [e["t"], e["x"], e["z"], e["p"]]
+    fun = ca.Function("F", args, [F])
+    jac = ca.Function("J", args, [ca.jacobian(F, xz)])
+    lay = nl.system.assembled.layout
+    p = nl._params(d, f, None, None, None, None)
+    rng = np.random.default_rng(3)
+    nX = e["x"].numel()
+    x = np.concatenate([nl.eq.x, np.zeros(nX - lay.n_x)]) + 1e-3 * rng.standard_normal(nX)
+    z = 0.1 * rng.standard_normal(lay.n_z)
+    J = np.asarray(jac(0.5, x, z, p).full())
+    # central differences, h ~ eps^(1/3) relative to the unit direction: truncation and
+    # rounding both ~1e-10 of the directional derivative (measured ~1e-8 on the UAV,
+    # whose stiff rows reach 1e9); 1e-6 leaves two orders of margin and would catch any
+    # missing block (a dropped controller or actuator column is O(1))
+    h = np.finfo(float).eps ** (1 / 3)
+    for _ in range(3):
+        v = rng.standard_normal(nX + lay.n_z)
+        v /= np.linalg.norm(v)
+        dx, dz = v[:nX], v[nX:]
+        fd = (np.asarray(fun(0.5, x + h * dx, z + h * dz, p)).ravel()
+              - np.asarray(fun(0.5, x - h * dx, z - h * dz, p)).ravel()) / (2 * h)
+        assert np.linalg.norm(J @ v - fd) <= 1e-6 * np.linalg.norm(fd)
+
+
 def test_nonlinear_flap_limits_are_respected(wing, loop):
     _, _, _, _, _, d = wing
     t, f, nl = loop
