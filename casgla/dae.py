@@ -217,14 +217,17 @@ def wrapped_dae(inner, *, t: ca.MX, X: ca.MX, z: ca.MX, p: ca.MX, x, u, wg, par,
     nx = inner.layout.n_x
     J = inner.jacobian(x, z, u, wg, par)   # d(ode_m, alg_m) / d(x, z, u, wg)
     V = ca.vertcat(x, z, u, wg)            # the model's arguments, outer expressions
+    dV = [ca.jacobian(V, a) if a.numel() else None for a in ins]
     blocks, bnames = [], []
     for o, (out, onm) in enumerate(zip(outs, out_names, strict=True)):
-        for a, anm in zip(ins, in_names, strict=True):
-            if o > 1 or a.numel() == 0:
+        for a, anm, da in zip(ins, in_names, dV, strict=True):
+            if o > 1 or da is None:
                 blocks.append(ca.MX(out.numel(), a.numel()))
+            elif o == 0:
+                blocks.append(ca.vertcat(ca.mtimes(J[:nx, :], da),
+                                         ca.jacobian(extra_ode, a)))
             else:
-                blk = ca.mtimes(J[:nx, :] if o == 0 else J[nx:, :], ca.jacobian(V, a))
-                blocks.append(ca.vertcat(blk, ca.jacobian(extra_ode, a)) if o == 0 else blk)
+                blocks.append(ca.mtimes(J[nx:, :], da))
             bnames.append(f"jac_{onm}_{anm}")
     osyms = [ca.MX.sym(nm, out.sparsity()) for out, nm in zip(outs, out_names, strict=True)]
     cj = ca.Function(f"jac_{name}", ins + osyms, blocks, in_names + out_names, bnames)

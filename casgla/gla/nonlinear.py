@@ -211,7 +211,8 @@ class NonlinearLoop:
                           extra_ode=ca.vertcat(d_rate, d_acc, xk_dot), name="gla_loop")
         self._idas = IDAS(dae, rtol=rtol, atol=atol, max_step=max_step, name="gla_loop")
         self._aux = ca.Function("aux", [t, X, p], [y, d_rate, d_acc * phi_d, wg[0], u_cmd])
-        # the wing's inputs and gust per sample, for the hinge moments (casgla.hinge)
+        # the wing's inputs and gust per sample (to recompute the hinge moments with
+        # casgla.hinge.hinge_moment_series, as tests/test_gla.py does)
         self._inputs = ca.Function("inputs", [t, X, p], [u_f, wg])
         # everything a run reports, per output sample, in one function: one conversion
         # of the trajectory and one mapped call (each conversion of a 1000 x 500
@@ -346,8 +347,9 @@ class NonlinearLoop:
                                    np.repeat(p[:, None], t.size, axis=1))]
         y, rate_f, acc_f, wg_first, _ = vals[:5]
         eq = self.eq
+        n_out = len(self.outputs)
         series = {nm: v - o.value(eq.x, eq.par)
-                  for (nm, o), v in zip(self.outputs.items(), vals[5:], strict=False)}
+                  for (nm, o), v in zip(self.outputs.items(), vals[5:5 + n_out], strict=True)}
         extra: Mapping[str, np.ndarray] = {nm: v for nm, v in series.items()
                                            if nm not in ("tip_z", "root_moment")}
         extra = dict(extra)
@@ -386,9 +388,9 @@ class NonlinearLoop:
 
             eq = self.eq
             ns = self.system.assembled.layout.n_strips
-            self._H0 = float(hinge_moment_series(self.system, eq.par, eq.x[None, :],
-                                                 eq.u[None, :], np.zeros((1, ns)))[0,
-                                                                                   self.surface])
+            H = hinge_moment_series(self.system, eq.par, eq.x[None, :], eq.u[None, :],
+                                    np.zeros((1, ns)))
+            self._H0 = float(H[0, self.surface])
         return self._H0
 
 
